@@ -241,6 +241,9 @@ def cost_estimate(model: Model, duration: float, seconds_per_step: float) -> str
 
 
 def save_checkpoint(path, model: Model, rows: int):
+    """Write the model's state; the material then continues from that very state (restored), so a
+    resumed run is bit-identical to an unbroken one even for engines whose live state is not (a DEM
+    scene reloaded from bytes differs from the live one by round-off, which chaos amplifies)."""
     state = {"rows": rows, "time": model.time, "n_steps": model.n_steps, "dt": model.dt,
              "x": model.x, "u": model.u, "v": model.v, "v_previous": model._v_previous,
              "acceleration": model.acceleration, "strain": model.strain, "tet_stress": model.tet_stress,
@@ -252,6 +255,7 @@ def save_checkpoint(path, model: Model, rows: int):
     with open(tmp, "wb") as f:
         pickle.dump(state, f, protocol=pickle.HIGHEST_PROTOCOL)
     os.replace(tmp, path)
+    model.material.restore(state["material"])
 
 
 def load_checkpoint(path, model: Model) -> dict:

@@ -24,20 +24,30 @@ SQ6 = math.sqrt(6.0)
 
 
 @njit(cache=True)
-def state_terms(P, p, e, dr0):
-    """Strategy of the state dependence. Returns G, K (Pa), M^b, M^d (compression), b0.
-
-    p: the *shifted* mean stress p' + p_r (Pa) of the plastic equations (state index, b0); the
-    elastic moduli use the true p' = p - p_r, floored at p_min (as OpenSees ManzariDafalias).
-    dr0: the zone's initial relative density (P2PSand's surface exponents n_b Dr0, n_d Dr0 when
-    P[I_DREXP] == 0, else the current Dr)."""
+def elastic_terms(P, p, e):
+    """Elastic part of ``state_terms``: G, K (Pa) at the shifted mean stress p = p' + p_r (the moduli
+    use the true p' = p - p_r, floored at p_min, as OpenSees ManzariDafalias)."""
     patm = P[I_PATM]
-    pr = p / patm
     pe = max(p - P[I_PR], P[I_PMIN]) / patm
     if P[I_MODE] == 0.0:  # P2PSand: relative-density form
         Dr = (P[I_EMAX] - e) / (P[I_EMAX] - P[I_EMIN])
         Dr = min(max(Dr, 0.0), 1.0)
         G = P[I_G0] * (Dr + P[I_CDR]) * patm * pe ** P[I_NEL]
+    else:  # DM04
+        G = P[I_G0] * patm * (2.97 - e) ** 2 / (1.0 + e) * math.sqrt(pe)
+    nu = P[I_NU]
+    K = 2.0 * (1.0 + nu) / (3.0 * (1.0 - 2.0 * nu)) * G
+    return G, K
+
+
+@njit(cache=True)
+def plastic_terms(P, p, e, dr0):
+    """Plastic part of ``state_terms``: M^b, M^d (compression), b0 at the shifted mean stress p."""
+    patm = P[I_PATM]
+    pr = p / patm
+    if P[I_MODE] == 0.0:  # P2PSand: relative-density form
+        Dr = (P[I_EMAX] - e) / (P[I_EMAX] - P[I_EMIN])
+        Dr = min(max(Dr, 0.0), 1.0)
         x = max(Dr - P[I_CS0], P[I_DRMIN])
         pc = patm * (x / P[I_LAMC]) ** (1.0 / P[I_XI])
         Ip = max(p / pc, P[I_IPMIN])
@@ -46,13 +56,23 @@ def state_terms(P, p, e, dr0):
         Md = P[I_MC] * max(Ip ** (P[I_ND] * Dx), P[I_KDLB])
         b0 = P[I_G0] * P[I_H0] / math.sqrt(pr)  # DM04's b0 without its (1 - c_h e) factor
     else:  # DM04: void-ratio form with state parameter psi
-        G = P[I_G0] * patm * (2.97 - e) ** 2 / (1.0 + e) * math.sqrt(pe)
         psi = e - (P[I_CS0] - P[I_LAMC] * pr ** P[I_XI])
         Mb = P[I_MC] * math.exp(-P[I_NB] * psi)
         Md = P[I_MC] * math.exp(P[I_ND] * psi)
         b0 = P[I_G0] * P[I_H0] * max(1.0 - P[I_CH] * e, 0.0) / math.sqrt(pr)
-    nu = P[I_NU]
-    K = 2.0 * (1.0 + nu) / (3.0 * (1.0 - 2.0 * nu)) * G
+    return Mb, Md, b0
+
+
+@njit(cache=True)
+def state_terms(P, p, e, dr0):
+    """Strategy of the state dependence. Returns G, K (Pa), M^b, M^d (compression), b0.
+
+    p: the *shifted* mean stress p' + p_r (Pa) of the plastic equations (state index, b0); the
+    elastic moduli use the true p' = p - p_r, floored at p_min (as OpenSees ManzariDafalias).
+    dr0: the zone's initial relative density (P2PSand's surface exponents n_b Dr0, n_d Dr0 when
+    P[I_DREXP] == 0, else the current Dr)."""
+    G, K = elastic_terms(P, p, e)
+    Mb, Md, b0 = plastic_terms(P, p, e, dr0)
     return G, K, Mb, Md, b0
 
 
@@ -75,22 +95,23 @@ def fabric_terms(P, zn):
 
 
 @njit(cache=True)
-def _ddot(a, b):
+def _ddot(a, ai, b, bi):
+    """a[ai] : b[bi]."""
     s = 0.0
     for i in range(3):
         for j in range(3):
-            s += a[i, j] * b[i, j]
+            s += a[ai, i, j] * b[bi, i, j]
     return s
 
 
 @njit(cache=True)
-def _yield(S, A, k):
-    """f = |s - p alpha| - k p and p."""
-    p = (S[0, 0] + S[1, 1] + S[2, 2]) / 3.0
+def _yield(S, si, A, ai, k):
+    """f = |s - p alpha| - k p and p of the stress S[si] and back-stress ratio A[ai]."""
+    p = (S[si, 0, 0] + S[si, 1, 1] + S[si, 2, 2]) / 3.0
     acc = 0.0
     for i in range(3):
         for j in range(3):
-            v = S[i, j] - p * A[i, j]
+            v = S[si, i, j] - p * A[ai, i, j]
             if i == j:
                 v -= p
             acc += v * v
@@ -98,17 +119,17 @@ def _yield(S, A, k):
 
 
 @njit(cache=True)
-def _crossing(S, dS, A, k):
-    """Fraction beta in [0, 1] of the elastic increment dS that reaches f = 0 (S inside)."""
-    p0 = (S[0, 0] + S[1, 1] + S[2, 2]) / 3.0
-    dp = (dS[0, 0] + dS[1, 1] + dS[2, 2]) / 3.0
+def _crossing(S, si, dS, di, A, ai, k):
+    """Fraction beta in [0, 1] of the elastic increment dS[di, di] that reaches f = 0 (S[si, si] inside, A[ai, ai])."""
+    p0 = (S[si, 0, 0] + S[si, 1, 1] + S[si, 2, 2]) / 3.0
+    dp = (dS[di, 0, 0] + dS[di, 1, 1] + dS[di, 2, 2]) / 3.0
     aa = 0.0
     ab = 0.0
     bb = 0.0
     for i in range(3):
         for j in range(3):
-            a = S[i, j] - p0 * A[i, j]
-            b = dS[i, j] - dp * A[i, j]
+            a = S[si, i, j] - p0 * A[ai, i, j]
+            b = dS[di, i, j] - dp * A[ai, i, j]
             if i == j:
                 a -= p0
                 b -= dp
@@ -134,18 +155,18 @@ def _crossing(S, dS, A, k):
     return min(max(beta, 0.0), 1.0)
 
 
-@njit(cache=True)
-def integrate(P, S, A, Ain, Z, E, Mm, ncyc, zmax, cz, dr0, dE, de_max, stats):
-    """Advance every zone by the strain increment dE[nz,3,3] (compression positive), in place.
+# slots of the scratch array w[11, 3, 3] of ``_zone``: sub-step strain d and its deviator, loading
+# direction n and n.n, flow direction R', trial stress (then the floored stress ratio), elastic
+# increment, stress at the yield crossing, images alpha^b and alpha^d, stress at the sub-step start
+W_D, W_DD, W_N, W_N3, W_RP, W_STR, W_DSE, W_SMID, W_AB, W_AD, W_S0 = range(11)
 
-    Forward-Euler sub-steps of strain norm <= de_max, exact elastic-plastic crossing, consistency
-    condition for the plastic multiplier, drift removed after every plastic sub-step by moving the
-    yield-surface axis alpha back onto |r - alpha| = sqrt(2/3) m, and a p' floor P[I_PMIN].
-    The plastic equations see the shifted stress S + p_r I (P[I_PR], OpenSees's m_Presidual): the yield
-    surface keeps the size sqrt(2/3) m p_r and the moduli stay finite as p' -> 0.
-    stats[0] = max relative drift |f|/p at the end, stats[1] = zones floored, stats[2] = sub-steps.
-    """
-    nz = S.shape[0]
+
+@njit(cache=True)
+def _zone(P, S, A, Ain, Z, E, Mm, ncyc, zmax, cz, dr0, iz, dE, ie, de_max, w):
+    """Advance zone iz of S, A, Ain, Z by the strain increment dE[ie] (compression positive), in place;
+    w[11,3,3] is scratch (slots W_*). Indices instead of views or temporaries: no allocation and no
+    reference counting in the sub-step loop (these were ~2/3 of the kernel time).
+    Returns (drift |f|/p at the end, floored sub-steps, sub-steps). See ``step``."""
     m = P[I_MYLD]
     k = SQ23 * m
     pmin = P[I_PMIN]
@@ -156,139 +177,281 @@ def integrate(P, S, A, Ain, Z, E, Mm, ncyc, zmax, cz, dr0, dE, de_max, stats):
     flowbc = P[I_FLOWBC] != 0.0
     cfac = (1.0 - P[I_C]) / P[I_C]
     flowf = 1.0 + 4.5 * cfac if flowbc else 1.0
-    eye = np.eye(3)
-    d = np.empty((3, 3))
-    dd = np.empty((3, 3))
-    n = np.empty((3, 3))
-    Rp = np.empty((3, 3))
-    Str = np.empty((3, 3))
-    dSe = np.empty((3, 3))
+    floored = 0
+    e2 = _ddot(dE, ie, dE, ie)
+    nrm = math.sqrt(e2)
+    nsub = max(1, int(math.ceil(nrm / de_max)))
+    # stability of the explicit sub-steps: a perturbation u of r - alpha normal to n (|r - alpha| =
+    # k = sqrt(2/3) m is small) changes the flow direction by F u / k and the next sub-step removes
+    # ~ 2G |de_dev| F / (k p) times u; above 2 u grows with alternating sign (seen as sigma_xx !=
+    # sigma_yy blowing up from round-off in drained triaxial). F = 1 for R' = n, <= 1 + 4.5 (1-c)/c
+    # with DM04's B, C Lode terms. Keep the factor <= 1.
+    tr = (dE[ie, 0, 0] + dE[ie, 1, 1] + dE[ie, 2, 2]) / 3.0
+    dev2 = e2 - 3.0 * tr * tr
+    ps0 = (S[iz, 0, 0] + S[iz, 1, 1] + S[iz, 2, 2]) / 3.0 + psh
+    G, K = elastic_terms(P, ps0, E[iz])   # reused by the first sub-step
+    pgk = ps0                             # the p at which G, K were evaluated
+    if dev2 > 0.0 and ps0 > 0.0:
+        nsub = max(nsub, min(int(math.ceil(2.0 * G * math.sqrt(dev2) * flowf / (k * ps0))), 10000))
+    first = True
+    for i in range(3):
+        for j in range(3):
+            w[W_D, i, j] = dE[ie, i, j] / nsub
+    dv = w[W_D, 0, 0] + w[W_D, 1, 1] + w[W_D, 2, 2]
+    for i in range(3):
+        for j in range(3):
+            w[W_DD, i, j] = w[W_D, i, j] - (dv / 3.0 if i == j else 0.0)
+    for i in range(3):
+        S[iz, i, i] += psh      # shifted stress for the plastic equations (undone below)
+    for _ in range(nsub):
+        for i in range(3):
+            for j in range(3):
+                w[W_S0, i, j] = S[iz, i, j]   # start of the sub-step (stress ratio kept if the floor hits p <= 0)
+        f0, p0 = _yield(S, iz, A, iz, k)
+        if not first:
+            G, K = elastic_terms(P, p0, E[iz])
+            pgk = p0
+        first = False
+        for i in range(3):
+            for j in range(3):
+                w[W_DSE, i, j] = 2.0 * G * w[W_DD, i, j] + (K * dv if i == j else 0.0)
+                w[W_STR, i, j] = S[iz, i, j] + w[W_DSE, i, j]
+        ftr, ptr = _yield(w, W_STR, A, iz, k)
+        plastic = False
+        beta = 0.0
+        pm = 0.0
+        if ftr > 1e-12 * abs(ptr) or ptr <= 0.0:
+            beta = _crossing(S, iz, w, W_DSE, A, iz, k) if f0 < -1e-12 * p0 else 0.0
+            for i in range(3):
+                for j in range(3):
+                    w[W_SMID, i, j] = S[iz, i, j] + beta * w[W_DSE, i, j]
+            pm = (w[W_SMID, 0, 0] + w[W_SMID, 1, 1] + w[W_SMID, 2, 2]) / 3.0
+            if pm > pmin:
+                plastic = True
+        if not plastic:
+            for i in range(3):
+                for j in range(3):
+                    S[iz, i, j] = w[W_STR, i, j]
+        else:
+            frac = 1.0 - beta
+            if pm != pgk:
+                G, K = elastic_terms(P, pm, E[iz])
+            Mb, Md, b0 = plastic_terms(P, pm, E[iz], dr0[iz])
+            dn2 = 0.0
+            for i in range(3):
+                for j in range(3):
+                    v = (w[W_SMID, i, j] - (pm if i == j else 0.0)) / pm - A[iz, i, j]
+                    w[W_N, i, j] = v
+                    dn2 += v * v
+            dn = math.sqrt(dn2)
+            for i in range(3):
+                for j in range(3):
+                    w[W_N, i, j] = w[W_N, i, j] / dn
+            tr3 = 0.0
+            for i in range(3):
+                for j in range(3):
+                    acc = 0.0
+                    for l in range(3):
+                        acc += w[W_N, i, l] * w[W_N, l, j]
+                    w[W_N3, i, j] = acc
+            for i in range(3):
+                acc = 0.0
+                for l in range(3):
+                    acc += w[W_N3, i, l] * w[W_N, l, i]
+                tr3 += acc
+            cos3t = min(max(SQ6 * tr3, -1.0), 1.0)
+            g = lode_g(P, cos3t)
+            cb = SQ23 * (g * Mb - m)
+            cd = SQ23 * (g * Md - m)
+            din = 0.0
+            for i in range(3):
+                for j in range(3):
+                    w[W_AB, i, j] = cb * w[W_N, i, j]
+                    w[W_AD, i, j] = cd * w[W_N, i, j]
+                    din += (A[iz, i, j] - Ain[iz, i, j]) * w[W_N, i, j]
+            if din < 0.0:  # load reversal: new projection centre
+                s2 = 0.0
+                for i in range(3):
+                    for j in range(3):
+                        v = A[iz, i, j] - Ain[iz, i, j]
+                        s2 += v * v
+                if math.sqrt(s2) > rrev:
+                    ncyc[iz] += 1
+                for i in range(3):
+                    for j in range(3):
+                        Ain[iz, i, j] = A[iz, i, j]
+                din = 0.0
+            h = b0 / max(din, dmin)
+            dab = 0.0
+            dist_d = 0.0
+            zn = 0.0
+            an = 0.0
+            dinc = 0.0
+            nd = 0.0
+            for i in range(3):
+                for j in range(3):
+                    dab += (w[W_AB, i, j] - A[iz, i, j]) * w[W_N, i, j]
+                    dist_d += (w[W_AD, i, j] - A[iz, i, j]) * w[W_N, i, j]
+                    zn += Z[iz, i, j] * w[W_N, i, j]
+                    an += A[iz, i, j] * w[W_N, i, j]
+                    dinc += (A[iz, i, j] - Ain[iz, i, j]) * w[W_N, i, j]
+                    nd += w[W_N, i, j] * w[W_DD, i, j]
+            Kp = 2.0 / 3.0 * pm * h * dab
+            Ad = fabric_terms(P, zn)
+            D = Ad * dist_d
+            if mode0:
+                Mm[iz] = min(Mm[iz], Mb)  # the memory surface never exceeds the bounding one
+                if SQ32 * an + m < g * Mm[iz] - 1e-3:  # inside the memory surface (by > 1e-3 in q/p')
+                    D += P[I_AD0] * P[I_KCYC] * max(dist_d, 0.0) * max(dinc, 0.0)
+            if flowbc:
+                B = 1.0 + 1.5 * cfac * g * cos3t
+                C = 3.0 * SQ32 * cfac * g
+                for i in range(3):
+                    for j in range(3):
+                        w[W_RP, i, j] = B * w[W_N, i, j] - C * (w[W_N3, i, j] - (1.0 / 3.0 if i == j else 0.0))
+            else:
+                for i in range(3):
+                    for j in range(3):
+                        w[W_RP, i, j] = w[W_N, i, j]
+            N = an + k
+            num = frac * (2.0 * G * nd - K * N * dv)
+            den = Kp + 2.0 * G * _ddot(w, W_N, w, W_RP) - K * D * N
+            lam = num / den if den > 0.0 else 0.0
+            if lam < 0.0:
+                lam = 0.0
+            for i in range(3):
+                for j in range(3):
+                    S[iz, i, j] = w[W_SMID, i, j] + 2.0 * G * (frac * w[W_DD, i, j] - lam * w[W_RP, i, j]) + (
+                        K * (frac * dv - lam * D) if i == j else 0.0)
+            ca = lam * 2.0 / 3.0 * h
+            an = 0.0
+            for i in range(3):
+                for j in range(3):
+                    A[iz, i, j] += ca * (w[W_AB, i, j] - A[iz, i, j])
+                    an += A[iz, i, j] * w[W_N, i, j]
+            if mode0:
+                if D < 0.0:
+                    cl = lam * cz[iz]
+                    zm = SQ23 * zmax[iz]
+                    for i in range(3):
+                        for j in range(3):
+                            Z[iz, i, j] -= cl * (zm * w[W_N, i, j] + Z[iz, i, j])
+                Mm[iz] = max(Mm[iz], (SQ32 * an + m) / g)
+            elif lam * D < 0.0:
+                cl = cz[iz] * (-lam * D)
+                zm = zmax[iz]
+                for i in range(3):
+                    for j in range(3):
+                        Z[iz, i, j] -= cl * (zm * w[W_N, i, j] + Z[iz, i, j])
+        # p' floor (true p' >= p_min), then keep the state on (or inside) the yield surface
+        pn = (S[iz, 0, 0] + S[iz, 1, 1] + S[iz, 2, 2]) / 3.0
+        if pn < pmin + psh:
+            floored += 1
+            # ru (in w[W_STR]): the stress ratio at the end of the sub-step, or at its start if p <= 0
+            if pn > 0.0:
+                for i in range(3):
+                    for j in range(3):
+                        w[W_STR, i, j] = (S[iz, i, j] - (pn if i == j else 0.0)) / pn
+            else:
+                p_old = (w[W_S0, 0, 0] + w[W_S0, 1, 1] + w[W_S0, 2, 2]) / 3.0
+                for i in range(3):
+                    for j in range(3):
+                        w[W_STR, i, j] = (w[W_S0, i, j] - (p_old if i == j else 0.0)) / p_old
+            dn2 = 0.0
+            for i in range(3):
+                for j in range(3):
+                    v = w[W_STR, i, j] - A[iz, i, j]
+                    dn2 += v * v
+            dn = math.sqrt(dn2)
+            if dn > k:
+                c = k / dn
+                for i in range(3):
+                    for j in range(3):
+                        w[W_STR, i, j] = A[iz, i, j] + c * (w[W_STR, i, j] - A[iz, i, j])
+            for i in range(3):
+                for j in range(3):
+                    S[iz, i, j] = (pmin + psh) * ((1.0 if i == j else 0.0) + w[W_STR, i, j])
+        fn, pn = _yield(S, iz, A, iz, k)
+        if plastic or fn > 0.0:
+            dn2 = 0.0
+            for i in range(3):
+                for j in range(3):
+                    v = (S[iz, i, j] - (pn if i == j else 0.0)) / pn - A[iz, i, j]
+                    dn2 += v * v
+            dn = math.sqrt(dn2)
+            if dn > 0.0:
+                c = k / dn
+                for i in range(3):
+                    for j in range(3):
+                        r = (S[iz, i, j] - (pn if i == j else 0.0)) / pn
+                        A[iz, i, j] = r - c * (r - A[iz, i, j])
+        E[iz] -= (1.0 + E[iz]) * dv
+    fn, pn = _yield(S, iz, A, iz, k)
+    for i in range(3):
+        S[iz, i, i] -= psh
+    return fn / pn, floored, nsub
+
+
+@njit(cache=True)
+def _rotate(X, iz, W, dt, w):
+    """Jaumann rotation X[iz] += dt (W[iz] X[iz] - X[iz] W[iz]) of one 3x3 tensor, in place (w[0]: scratch)."""
+    for i in range(3):
+        for j in range(3):
+            w[0, i, j] = X[iz, i, j]
+    for i in range(3):
+        for j in range(3):
+            r = 0.0
+            for k in range(3):
+                r += W[iz, i, k] * w[0, k, j] - w[0, i, k] * W[iz, k, j]
+            X[iz, i, j] = w[0, i, j] + dt * r
+
+
+@njit(cache=True)
+def step(P, S, A, Ain, Z, E, Mm, ncyc, zmax, cz, dr0, strain_rate, spin, dt, de_max, stats, out, K, G):
+    """One material step of every zone in a single call: Jaumann rotation of the tensor state (S
+    compression-positive stress, back-stress A, its reversal value Ain, fabric Z) by the spin (1/s),
+    then the compression-positive strain increment dE = -dt sym(strain_rate) integrated in place;
+    writes the tension-positive effective stress to out[nz,3,3] and the elastic moduli at the new
+    state to K, G [nz] (as ``moduli``).
+
+    Integration: forward-Euler sub-steps of strain norm <= de_max, exact elastic-plastic crossing,
+    consistency condition for the plastic multiplier, drift removed after every plastic sub-step by
+    moving the yield-surface axis alpha back onto |r - alpha| = sqrt(2/3) m, and a p' floor P[I_PMIN].
+    The plastic equations see the shifted stress S + p_r I (P[I_PR], OpenSees's m_Presidual): the yield
+    surface keeps the size sqrt(2/3) m p_r and the moduli stay finite as p' -> 0.
+    stats[0] = max relative drift |f|/p at the end, stats[1] = sub-steps floored, stats[2] = sub-steps.
+    """
+    w = np.empty((11, 3, 3))
+    dE = np.empty((1, 3, 3))
+    psh = P[I_PR]
+    pmin = P[I_PMIN]
+    h = -0.5 * dt
     drift_max = 0.0
     floored = 0
     nsub_tot = 0
-    for iz in range(nz):
-        nrm = math.sqrt(_ddot(dE[iz], dE[iz]))
-        nsub = max(1, int(math.ceil(nrm / de_max)))
-        # stability of the explicit sub-steps: a perturbation u of r - alpha normal to n (|r - alpha| =
-        # k = sqrt(2/3) m is small) changes the flow direction by F u / k and the next sub-step removes
-        # ~ 2G |de_dev| F / (k p) times u; above 2 u grows with alternating sign (seen as sigma_xx !=
-        # sigma_yy blowing up from round-off in drained triaxial). F = 1 for R' = n, <= 1 + 4.5 (1-c)/c
-        # with DM04's B, C Lode terms. Keep the factor <= 1.
-        tr = (dE[iz, 0, 0] + dE[iz, 1, 1] + dE[iz, 2, 2]) / 3.0
-        dev2 = _ddot(dE[iz], dE[iz]) - 3.0 * tr * tr
-        ps0 = (S[iz, 0, 0] + S[iz, 1, 1] + S[iz, 2, 2]) / 3.0 + psh
-        G, K, Mb, Md, b0 = state_terms(P, ps0, E[iz], dr0[iz])   # reused by the first sub-step
-        if dev2 > 0.0 and ps0 > 0.0:
-            nsub = max(nsub, min(int(math.ceil(2.0 * G * math.sqrt(dev2) * flowf / (k * ps0))), 10000))
-        first = True
-        nsub_tot += nsub
+    for iz in range(S.shape[0]):
+        spinning = False
         for i in range(3):
             for j in range(3):
-                d[i, j] = dE[iz, i, j] / nsub
-        dv = d[0, 0] + d[1, 1] + d[2, 2]
+                if spin[iz, i, j] != 0.0:
+                    spinning = True
+        if spinning:  # (a zero spin leaves the state unchanged)
+            _rotate(S, iz, spin, dt, w)
+            _rotate(A, iz, spin, dt, w)
+            _rotate(Ain, iz, spin, dt, w)
+            _rotate(Z, iz, spin, dt, w)
         for i in range(3):
             for j in range(3):
-                dd[i, j] = d[i, j] - (dv / 3.0 if i == j else 0.0)
-        Si = S[iz]
-        Ai = A[iz]
+                dE[0, i, j] = h * (strain_rate[iz, i, j] + strain_rate[iz, j, i])
+        drift, fl, ns = _zone(P, S, A, Ain, Z, E, Mm, ncyc, zmax, cz, dr0, iz, dE, 0, de_max, w)
+        drift_max = max(drift_max, drift)
+        floored += fl
+        nsub_tot += ns
         for i in range(3):
-            Si[i, i] += psh      # shifted stress for the plastic equations (undone below)
-        for _ in range(nsub):
-            r_old = (Si - (np.trace(Si) / 3.0) * eye) / (np.trace(Si) / 3.0)
-            f0, p0 = _yield(Si, Ai, k)
-            if not first:
-                G, K, Mb, Md, b0 = state_terms(P, p0, E[iz], dr0[iz])
-            first = False
-            for i in range(3):
-                for j in range(3):
-                    dSe[i, j] = 2.0 * G * dd[i, j] + (K * dv if i == j else 0.0)
-                    Str[i, j] = Si[i, j] + dSe[i, j]
-            ftr, ptr = _yield(Str, Ai, k)
-            plastic = False
-            if ftr > 1e-12 * abs(ptr) or ptr <= 0.0:
-                beta = _crossing(Si, dSe, Ai, k) if f0 < -1e-12 * p0 else 0.0
-                Smid = Si + beta * dSe
-                pm = np.trace(Smid) / 3.0
-                if pm > pmin:
-                    plastic = True
-            if not plastic:
-                Si[:, :] = Str
-            else:
-                frac = 1.0 - beta
-                G, K, Mb, Md, b0 = state_terms(P, pm, E[iz], dr0[iz])
-                diff = (Smid - pm * eye) / pm - Ai
-                dn = math.sqrt(_ddot(diff, diff))
-                for i in range(3):
-                    for j in range(3):
-                        n[i, j] = diff[i, j] / dn
-                n3 = n @ n
-                cos3t = min(max(SQ6 * np.trace(n3 @ n), -1.0), 1.0)
-                g = lode_g(P, cos3t)
-                ab = SQ23 * (g * Mb - m) * n
-                ad = SQ23 * (g * Md - m) * n
-                din = _ddot(Ai - Ain[iz], n)
-                if din < 0.0:  # load reversal: new projection centre
-                    dA = Ai - Ain[iz]
-                    if math.sqrt(_ddot(dA, dA)) > rrev:
-                        ncyc[iz] += 1
-                    Ain[iz] = Ai
-                    din = 0.0
-                h = b0 / max(din, dmin)
-                Kp = 2.0 / 3.0 * pm * h * _ddot(ab - Ai, n)
-                dist_d = _ddot(ad - Ai, n)
-                Ad = fabric_terms(P, _ddot(Z[iz], n))
-                D = Ad * dist_d
-                if mode0:
-                    Mm[iz] = min(Mm[iz], Mb)  # the memory surface never exceeds the bounding one
-                    an = _ddot(Ai, n)
-                    if SQ32 * an + m < g * Mm[iz] - 1e-3:  # inside the memory surface (by > 1e-3 in q/p')
-                        D += P[I_AD0] * P[I_KCYC] * max(dist_d, 0.0) * max(_ddot(Ai - Ain[iz], n), 0.0)
-                if flowbc:
-                    B = 1.0 + 1.5 * cfac * g * cos3t
-                    C = 3.0 * SQ32 * cfac * g
-                    for i in range(3):
-                        for j in range(3):
-                            Rp[i, j] = B * n[i, j] - C * (n3[i, j] - (1.0 / 3.0 if i == j else 0.0))
-                else:
-                    Rp[:, :] = n
-                N = _ddot(Ai, n) + k
-                num = frac * (2.0 * G * _ddot(n, dd) - K * N * dv)
-                den = Kp + 2.0 * G * _ddot(n, Rp) - K * D * N
-                lam = num / den if den > 0.0 else 0.0
-                if lam < 0.0:
-                    lam = 0.0
-                for i in range(3):
-                    for j in range(3):
-                        Si[i, j] = Smid[i, j] + 2.0 * G * (frac * dd[i, j] - lam * Rp[i, j]) + (
-                            K * (frac * dv - lam * D) if i == j else 0.0)
-                Ai += lam * 2.0 / 3.0 * h * (ab - Ai)
-                if mode0:
-                    if D < 0.0:
-                        Z[iz] -= lam * cz[iz] * (SQ23 * zmax[iz] * n + Z[iz])
-                    Mm[iz] = max(Mm[iz], (SQ32 * _ddot(Ai, n) + m) / g)
-                elif lam * D < 0.0:
-                    Z[iz] -= cz[iz] * (-lam * D) * (zmax[iz] * n + Z[iz])
-            # p' floor (true p' >= p_min), then keep the state on (or inside) the yield surface
-            pn = np.trace(Si) / 3.0
-            if pn < pmin + psh:
-                floored += 1
-                ru = (Si - pn * eye) / pn if pn > 0.0 else r_old
-                diff = ru - Ai
-                dn = math.sqrt(_ddot(diff, diff))
-                if dn > k:
-                    ru = Ai + k / dn * diff
-                Si[:, :] = (pmin + psh) * (eye + ru)
-            fn, pn = _yield(Si, Ai, k)
-            if plastic or fn > 0.0:
-                diff = (Si - pn * eye) / pn - Ai
-                dn = math.sqrt(_ddot(diff, diff))
-                if dn > 0.0:
-                    Ai[:, :] = (Si - pn * eye) / pn - k / dn * diff
-            E[iz] -= (1.0 + E[iz]) * dv
-        fn, pn = _yield(Si, Ai, k)
-        drift_max = max(drift_max, fn / pn)
-        for i in range(3):
-            Si[i, i] -= psh
+            for j in range(3):
+                out[iz, i, j] = -S[iz, i, j]
+        p = max((S[iz, 0, 0] + S[iz, 1, 1] + S[iz, 2, 2]) / 3.0, pmin) + psh
+        G[iz], K[iz] = elastic_terms(P, p, E[iz])
     stats[0] = drift_max
     stats[1] = floored
     stats[2] = nsub_tot
@@ -301,7 +464,7 @@ def moduli(P, S, E, dr0):
     G = np.empty(nz)
     for iz in range(nz):
         p = max((S[iz, 0, 0] + S[iz, 1, 1] + S[iz, 2, 2]) / 3.0, P[I_PMIN]) + P[I_PR]
-        G[iz], K[iz], _, _, _ = state_terms(P, p, E[iz], dr0[iz])
+        G[iz], K[iz] = elastic_terms(P, p, E[iz])
     return K, G
 
 
@@ -315,35 +478,10 @@ def surfaces(P, S, A, E, dr0):
         p = max(np.trace(S[iz]) / 3.0, P[I_PMIN]) + P[I_PR]
         _, _, Mb, Md, _ = state_terms(P, p, E[iz], dr0[iz])
         diff = (S[iz] + (P[I_PR] - p) * eye) / p - A[iz]
-        dn = math.sqrt(_ddot(diff, diff))
+        dn = math.sqrt(np.sum(diff * diff))
         c3 = 1.0
         if dn > 0:
             nn = diff / dn
             c3 = min(max(SQ6 * np.trace(nn @ nn @ nn), -1.0), 1.0)
         out[iz, 0], out[iz, 1], out[iz, 2] = Mb, Md, lode_g(P, c3)
     return out
-
-
-@njit(cache=True)
-def rotate_and_increment(strain_rate, spin, dt, S, A, Ain, Z):
-    """Jaumann rotation X += dt (W X - X W) of the tensor state (S compression-positive stress,
-    back-stress A, its reversal value Ain, fabric Z) by the spin W (1/s), in place; returns the
-    compression-positive strain increment dE = -dt sym(strain_rate)."""
-    nz = strain_rate.shape[0]
-    dE = np.empty_like(strain_rate)
-    X0 = np.empty((3, 3))
-    for z in range(nz):
-        for X in (S, A, Ain, Z):
-            for i in range(3):
-                for j in range(3):
-                    X0[i, j] = X[z, i, j]
-            for i in range(3):
-                for j in range(3):
-                    r = 0.0
-                    for k in range(3):
-                        r += spin[z, i, k] * X0[k, j] - X0[i, k] * spin[z, k, j]
-                    X[z, i, j] = X0[i, j] + dt * r
-        for i in range(3):
-            for j in range(3):
-                dE[z, i, j] = -0.5 * dt * (strain_rate[z, i, j] + strain_rate[z, j, i])
-    return dE

@@ -34,6 +34,7 @@ class BoundingSurfaceModel:
         self._P = self.params.vector()
         self.last_stats = np.zeros(3)
         self.nz = 0
+        self._moduli = None   # (K, G) of the current state, set by step, cleared by initialize/restore
 
     # ---- protocol -------------------------------------------------------------------------
     def initialize(self, stress: np.ndarray, relative_density=None, void_ratio=None, **zone_data) -> None:
@@ -68,6 +69,7 @@ class BoundingSurfaceModel:
         self.zmax, self.cz = self.params.zone_constants(Dr0)
         self.zmax = np.ascontiguousarray(self.zmax, dtype=float)
         self.cz = np.ascontiguousarray(self.cz, dtype=float)
+        self._moduli = None
 
     def _initial_void_ratio(self, nz, Dr, e):
         pr = self.params
@@ -93,16 +95,24 @@ class BoundingSurfaceModel:
         check_strain_rate(strain_rate, self.nz)
         if not dt >= 0:
             raise ValueError(f"dt: must be >= 0 s, got {dt}")
-        # Jaumann rotation of every tensor state variable (objectivity), then the strain increment
+        # Jaumann rotation of every tensor state variable (objectivity), the strain increment, the
+        # integration and the moduli at the new state, in one compiled call
         spin = self._no_spin if spin is None else np.asarray(spin, dtype=float)
-        dE = kernel.rotate_and_increment(strain_rate, spin, float(dt), self.S, self.A, self.Ain, self.Z)
-        kernel.integrate(self._P, self.S, self.A, self.Ain, self.Z, self.E, self.Mm, self.ncyc,
-                         self.zmax, self.cz, self.dr0, dE, self.substep_strain, self.last_stats)
-        return -self.S
+        nz = self.nz
+        out = np.empty((nz, 3, 3))
+        K = np.empty(nz)
+        G = np.empty(nz)
+        kernel.step(self._P, self.S, self.A, self.Ain, self.Z, self.E, self.Mm, self.ncyc, self.zmax, self.cz,
+                    self.dr0, strain_rate, spin, float(dt), self.substep_strain, self.last_stats, out, K, G)
+        self._moduli = (K, G)
+        return out
 
     def moduli(self) -> tuple[np.ndarray, np.ndarray]:
         """Current elastic bulk and shear moduli K, G [nz] (Pa)."""
-        return kernel.moduli(self._P, self.S, self.E, self.dr0)
+        if self._moduli is None:
+            self._moduli = kernel.moduli(self._P, self.S, self.E, self.dr0)
+        K, G = self._moduli
+        return K.copy(), G.copy()
 
     def state(self) -> dict[str, np.ndarray]:
         vals = (-self.S, self.A, self.Ain, self.Z, self.E, self.Mm, self.ncyc, self.zmax, self.cz, self.dr0)
@@ -120,6 +130,7 @@ class BoundingSurfaceModel:
         self.dr0 = np.array(state["Dr0"], float)
         self.nz = len(self.S)
         self._no_spin = np.zeros((self.nz, 3, 3))
+        self._moduli = None
 
     def close(self) -> None:
         pass

@@ -3,7 +3,8 @@
 The REV is servo-driven (strain rate proportional to the stress error, `Rev.servo`): isotropic
 compaction (isotropic straining) to the goal's mean stress with a compaction friction mu_c (rolling friction scaled alike,
 mu_r,c = mu_r mu_c / mu), then mu and mu_r restored on all contacts, then consolidation to the full
-goal stress (each component within stress_tol/4 of |p_goal|, unbalanced force ratio < 0.01). The
+goal stress (each component within stress_tol/4 of |p_goal|, unbalanced force ratio < 0.01), then
+settling (`settle`: the stress must stay within stress_tol through a quiet spell). The
 final void ratio decreases with mu_c, which is tuned by secant/bisection until |e - e0| <= e_tol.
 (Restoring the friction before the deviatoric part: a low-friction packing cannot carry K0 = 0.5.)
 """
@@ -26,6 +27,7 @@ PRIOR_SLOPE = float((_PRIOR[3, 1] - _PRIOR[1, 1]) / (_PRIOR[3, 0] - _PRIOR[1, 0]
 MU_C_MAX = 1.0
 P_COMPACT_MIN = 30e3   # Pa: lowest compaction mean stress (see prepare)
 MAX_SERVO_FAILURES = 3  # servo runs out of budget -> RuntimeError
+SETTLE_ROUNDS = 4       # hold / re-servo rounds after consolidation
 
 
 def prep_budget(cfg: RevConfig) -> int:
@@ -34,6 +36,38 @@ def prep_budget(cfg: RevConfig) -> int:
     if cfg.prep_max_steps:
         return int(cfg.prep_max_steps)
     return int(60000 * (cfg.n_particles / 300) ** (1 / 3))
+
+
+def settle_steps(cfg: RevConfig) -> int:
+    """Quiet DEM steps per settling round: 3000 (N/300)^(1/3), tens of wave transits of the REV."""
+    return int(3000 * (cfg.n_particles / 300) ** (1 / 3))
+
+
+def settle(rev: Rev, goal: np.ndarray, cfg: RevConfig, log=None) -> tuple[int, float]:
+    """Hold the consolidated REV at zero strain rate and re-servo until the stress *stays* within
+    stress_tol of |p_goal| on every component after a quiet spell: the servo stops on a state that
+    still moves (unbalanced force ~1e-2), and a loose, low-stress packing then relaxes by a few %.
+    Keeps the best quiet state of SETTLE_ROUNDS (a fragile low-stress packing may keep creeping:
+    its error is logged and returned). -> (rounds, max error / |p_goal| after the quiet spell)."""
+    p = abs(np.trace(goal)) / 3
+    mask = np.ones((3, 3)) if rev.periodic else np.eye(3)
+    best = None
+    for k in range(1, SETTLE_ROUNDS + 1):
+        rev.set_velocity_gradient(np.zeros((3, 3)))
+        rev.run_steps(settle_steps(cfg))
+        err = float(np.abs((rev.servo_stress() - goal) * mask).max()) / p
+        if log:
+            log(f"  settling round {k}: stress error {err:.2%} of p after {settle_steps(cfg)} quiet steps")
+        if best is None or err < best[1]:
+            best = (k, err, rev.to_bytes())
+        if err <= cfg.stress_tol:
+            break
+        rev.servo(goal, cfg.stress_tol / 4, prep_budget(cfg), what="settling")
+    if best[0] != k:
+        rev.load_bytes(best[2])
+    if best[1] > cfg.stress_tol and log:
+        log(f"  settling: best quiet state {best[1]:.2%} off the goal (stress_tol {cfg.stress_tol:.0%})")
+    return best[0], best[1]
 
 
 def _void_ratio(rev: Rev) -> float:
@@ -135,13 +169,14 @@ def prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) 
     if best is None:
         raise RuntimeError(f"packing: no servo run reached the goal stress {np.round(np.diag(goal))} Pa "
                            f"(tried mu_c, e: {tried}); last: {failures[-1]}")
-    mu_c, e_c, data, s_c, cloud_seed = best
+    mu_c, e_c, data, _, cloud_seed = best
     if abs(e_c - e0) > cfg.e_tol:
         raise ValueError(f"packing: cannot reach void ratio e0 = {e0} (tried mu_c, e: {tried})")
     rev.load_bytes(data)
+    rounds, settle_error = settle(rev, goal, cfg, log)
     rev.newton.damping = cfg.damping
-    rev.meta.update(mu_c=mu_c, e=_void_ratio(rev), goal=goal.tolist(),
-                    stress=s_c.tolist(), cloud_seed=cloud_seed, prep_seconds=time.time() - t0, trials=tried)
+    rev.meta.update(mu_c=mu_c, e=_void_ratio(rev), goal=goal.tolist(), settle_rounds=rounds, settle_error=settle_error,
+                    stress=rev.servo_stress().tolist(), cloud_seed=cloud_seed, prep_seconds=time.time() - t0, trials=tried)
     return rev
 
 

@@ -281,6 +281,19 @@ class Pool:
         """Affine (Voigt) bulk and shear moduli [nz] (Pa) of each packing: upper bounds."""
         return self._K.copy(), self._G.copy()
 
+    def probe(self, direction: np.ndarray, strain: float = 1e-5, relax: int = 2000, one_sided: bool = False) -> np.ndarray:
+        """Quasi-static small-strain tangent of every REV [nz,3,3] (Pa per unit strain) for the
+        strain pattern ``direction`` [3,3] (central or one-sided, see `Rev.probe`); the REVs are left as
+        they were."""
+        direction = np.asarray(direction, float)
+        args = [(self.zones[w].tolist(), direction, float(strain), int(relax), bool(one_sided))
+                for w in range(self.n_workers)]
+        out = np.empty((self.nz, 3, 3))
+        for w, r in enumerate(self._call("probe", args)):
+            if r is not None and len(self.zones[w]):
+                out[self.zones[w]] = r
+        return out
+
     def diagnostics(self) -> dict:
         """Per-zone arrays of the last step: stress terms (contact, boundary, inertial), porosity,
         coordination, kinetic_energy (J), inertial_number, n_sub (DEM steps), volume, time."""

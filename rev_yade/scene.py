@@ -24,6 +24,7 @@ from .config import RevConfig, young_from_emod
 
 SPHERE_MASK = 0b1111111
 PREP_INERTIAL = 5e-3   # inertial-number cap of the preparation servo near the goal
+PREP_DAMPING = 0.6     # Cundall damping while preparing (the cache key leaves damping out)
 
 
 def _y():
@@ -54,7 +55,7 @@ def materials(cfg: RevConfig):
     return grain, wall
 
 
-def engines(cfg: RevConfig):
+def engines(cfg: RevConfig, damping: float):
     w = _y().w
     return [
         w.ForceResetter(),
@@ -63,7 +64,7 @@ def engines(cfg: RevConfig):
                           [w.Ip2_CohFrictMat_CohFrictMat_CohFrictPhys()],
                           [w.Law2_ScGeom6D_CohFrictPhys_CohesionMoment(useIncrementalForm=True,
                                                                        always_use_moment_law=True)]),
-        w.NewtonIntegrator(damping=cfg.damping, gravity=(0, 0, 0)),
+        w.NewtonIntegrator(damping=damping, gravity=(0, 0, 0)),
     ]
 
 
@@ -169,7 +170,7 @@ class Rev:
             b = y.utils.sphere(centre, r, material=grain)
             b.mask = SPHERE_MASK | (0b111111 << 8)
             O.bodies.append(b)
-        O.engines = engines(cfg)
+        O.engines = engines(cfg, PREP_DAMPING)
         dt_crit = cfg.dt_safety * y.utils.PWaveTimeStep()
         O.dt = dt_crit
         rev.meta = dict(wall_ids=wall_ids, dt_crit=dt_crit, d50=cfg.d50, seed=int(seed),
@@ -291,11 +292,12 @@ class Rev:
         if self.periodic:
             O.cell.velGrad = _m3(grad)
             return
-        x0, _, _ = self.centre_volume()
-        for wid in self.wall_ids:
-            b = O.bodies[wid]
-            c = np.array(b.state.pos)
-            b.state.vel = y.Vector3(*(grad @ (c - x0)))
+        # each wall moves with the affine velocity of its inner face's centre, x0 +- (L_k/2) e_k
+        # (not of the wall body's centre, which lies half a wall thickness further out)
+        _, _, h = self.centre_volume()
+        for k in range(3):
+            for sign, wid in ((-1, self.wall_ids[2 * k]), (1, self.wall_ids[2 * k + 1])):
+                O.bodies[wid].state.vel = y.Vector3(*(sign * 0.5 * h[k, k] * grad[:, k]))
 
     def run_steps(self, n: int):
         step = _y().O.step
@@ -408,6 +410,33 @@ class Rev:
         return out
 
     # ---------------------------------------------------------------- moduli
+    def probe(self, direction: np.ndarray, strain: float = 1e-5, relax: int = 2000, one_sided: bool = False) -> np.ndarray:
+        """Quasi-static tangent response [3,3] (Pa per unit strain, = C : direction) to the small
+        strain increment ``strain * direction`` (direction: a velocity-gradient pattern, e.g.
+        e_z (x) e_z for an oedometric probe). Difference of the relaxed stresses after +-strain
+        (central: the mean of loading and unloading) or, ``one_sided``, after 2 x and 1 x strain (the
+        tangent in that direction only: loading and unloading differ near a K0 state); each applied
+        over 100 DEM steps between two quiet spells of ``relax`` steps (Cundall damping >= 0.8), from
+        the same state, so the creep of the quiet spells cancels. The REV is left as it was."""
+        data = self.to_bytes()
+        zero = np.zeros((3, 3))
+        after = []
+        amplitudes = (2.0, 1.0) if one_sided else (1.0, -1.0)
+        for sign in amplitudes:
+            self.load_bytes(data)
+            O = _y().O
+            O.dt = self.meta["dt_crit"]
+            self.newton.damping = max(self.newton.damping, 0.8)
+            self.set_velocity_gradient(zero)
+            self.run_steps(relax)
+            self.set_velocity_gradient(sign * np.asarray(direction, float) * strain / (100 * O.dt))
+            self.run_steps(100)
+            self.set_velocity_gradient(zero)
+            self.run_steps(relax)
+            after.append(self.measure()["stress"])
+        self.load_bytes(data)
+        return (after[0] - after[1]) / ((amplitudes[0] - amplitudes[1]) * strain)
+
     def affine_moduli(self) -> tuple[float, float]:
         """Voigt (affine) bulk and shear moduli (Pa) from contact stiffnesses and branch lengths:
         K = 1/(9V) sum kn l^2, G = 1/V sum l^2 (kn/15 + ks/5). Upper bounds: a safe host dt."""

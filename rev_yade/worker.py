@@ -62,6 +62,11 @@ class Worker:
         zones, grads, dt = arg
         return _stack([self.revs[z].step(g, dt) for z, g in zip(zones, grads)])
 
+    def cmd_probe(self, arg):
+        """arg: (zones, direction[3,3], strain, relax, one_sided) -> tangent responses [k,3,3] (Pa)."""
+        zones, direction, strain, relax, one_sided = arg
+        return np.array([self.revs[z].probe(direction, strain, relax, one_sided) for z in zones])
+
     def cmd_state(self, zones):
         return [self.revs[z].to_bytes() for z in zones]
 

@@ -24,9 +24,9 @@ lateral = "{lateral}"
 """
 
 
-def column_config(engine, material, zones=10, height=10.0, biot_modulus=2e9, lateral="pressure"):
+def column_config(engine, material, extra="", zones=10, height=10.0, biot_modulus=2e9, lateral="pressure"):
     text = BASE.format(engine=engine, material=material, zones=zones, dz=height / zones, height=height,
-                       biot_modulus=biot_modulus, lateral=lateral)
+                       biot_modulus=biot_modulus, lateral=lateral) + extra
     return config.parse(__import__("tomllib").loads(text), text=text)
 
 
@@ -36,15 +36,17 @@ def equilibrated_column(c):
     return model
 
 
-def p_wave_arrival(model, amplitude=1e-4):
-    """Send a small Gaussian vertical velocity pulse (much shorter than the travel time) up from the
-    base; return (measured, predicted) travel times (s), predicted from the engine's small-strain
-    moduli zone by zone."""
-    bulk, shear = model.material.moduli()
-    M = bulk + 4 * shear / 3 + (0 if model.hydro is None else model.hydro.extra_p_modulus())
+def p_wave_arrival(model, amplitude=1e-4, transits=4.0, constrained_modulus=None):
+    """Send a small Gaussian vertical velocity pulse (1/transits of the travel time) up from the
+    base; return (measured, predicted) travel times (s), predicted zone by zone from the skeleton's
+    constrained modulus (Pa, [nz]; default K + 4G/3 from the engine's ``moduli()``) plus the water's."""
+    if constrained_modulus is None:
+        bulk, shear = model.material.moduli()
+        constrained_modulus = bulk + 4 * shear / 3
+    M = constrained_modulus + (0 if model.hydro is None else model.hydro.extra_p_modulus())
     heights = np.diff(np.unique(model.mesh.nodes[:, 2]))
     predicted = float(np.sum(heights / np.sqrt(M / model.density)))
-    frequency = 4.0 / predicted
+    frequency = transits / predicted
     t0 = 2.0 / frequency
     base = model.mesh.node_sets["zmin"]
     model.add(PrescribedVelocity(base, "z", lambda t: amplitude * np.exp(-0.5 * ((t - t0) * np.pi * frequency) ** 2)))
@@ -57,4 +59,9 @@ def p_wave_arrival(model, amplitude=1e-4):
         vel.append(model.v[top, 2].mean())
     times, vel = np.array(times), np.array(vel)
     i = int(np.argmax(vel))
-    return times[i] - t0, predicted
+    if 0 < i < len(vel) - 1:  # vertex of the parabola through the three samples around the peak
+        a, b, c = vel[i - 1:i + 2]
+        peak = times[i] + 0.5 * (a - c) / (a - 2 * b + c) * (times[i + 1] - times[i])
+    else:
+        peak = times[i]
+    return peak - t0, predicted

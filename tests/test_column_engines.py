@@ -1,28 +1,56 @@
-"""The seismic column with each engine: geostatic start, mass, P-wave arrival from the engine's moduli."""
+"""The seismic column with each engine: geostatic start, mass, P-wave arrival from the engine's moduli.
+
+The DEM case uses the embedded default's REVs (configs/column_default_dem.toml: 300 spheres, model 1
+x 100, one packing per zone depth, shared through the packing cache with `make run`)."""
 import numpy as np
 import pytest
 
 from column_cases import column_config, equilibrated_column, p_wave_arrival
 
-ENGINES = {"p2psand": "relative_density = 0.6"}
+DEM = "relative_density = 0.6\nn_particles = 300\nmodel = 1\nscale = 100.0\ndamping = 0.6\nworkers = 2"
+# 300-sphere REVs never reach the default 1e-5 unbalanced-force ratio (stress granularity ~3e-3)
+DEM_EQUILIBRIUM = "[equilibrium]\nratio = 1e-2\nmax_steps = 400"
+ENGINES = {"p2psand": ("relative_density = 0.6", ""), "rev_yade": (DEM, DEM_EQUILIBRIUM)}
+Z_AXIS = np.diag([0.0, 0.0, 1.0])  # oedometric probe: eps_zz only
 
 
-@pytest.mark.parametrize("engine", sorted(ENGINES))
+@pytest.mark.parametrize("engine", ["p2psand", pytest.param("rev_yade", marks=pytest.mark.yade)])
 def test_geostatic_start_and_mass(engine):
-    c = column_config(engine, ENGINES[engine])
+    c = column_config(engine, *ENGINES[engine])
     model = equilibrated_column(c)
-    depth = 10.0 - model.mesh.zone_centroids()[:, 2]
-    sigma_v = (1950.0 - 1000.0) * 9.81 * depth  # effective, water table at the surface
-    assert np.allclose(-model.effective_stress[:, 2, 2], sigma_v, rtol=0.02)
-    assert np.allclose(-model.effective_stress[:, 0, 0], 0.5 * sigma_v, rtol=0.02)
-    assert np.allclose(model.pore_pressure(), 1000.0 * 9.81 * depth, rtol=1e-12)
-    assert model.mass.sum() == pytest.approx(1950.0 * 10.0, rel=1e-12)
+    try:
+        depth = 10.0 - model.mesh.zone_centroids()[:, 2]
+        sigma_v = (1950.0 - 1000.0) * 9.81 * depth  # effective, water table at the surface
+        assert np.allclose(-model.effective_stress[:, 2, 2], sigma_v, rtol=0.02)
+        assert np.allclose(-model.effective_stress[:, 0, 0], 0.5 * sigma_v, rtol=0.02)
+        assert np.allclose(model.pore_pressure(), 1000.0 * 9.81 * depth, rtol=1e-12)
+        assert model.mass.sum() == pytest.approx(1950.0 * 10.0, rel=1e-12)
+    finally:
+        model.material.close()
 
 
-@pytest.mark.parametrize("engine", sorted(ENGINES))
 @pytest.mark.parametrize("biot_modulus", [0.0, 2e9], ids=["dry", "saturated"])
-def test_p_wave_arrival_from_engine_moduli(engine, biot_modulus):
-    c = column_config(engine, ENGINES[engine], zones=40, biot_modulus=biot_modulus, lateral="tied")
+def test_p_wave_arrival_from_p2psand_moduli(biot_modulus):
+    c = column_config("p2psand", *ENGINES["p2psand"], zones=40, biot_modulus=biot_modulus, lateral="tied")
+    measured, predicted = p_wave_arrival(equilibrated_column(c))
+    assert measured == pytest.approx(predicted, rel=0.05)
+
+
+@pytest.mark.yade
+@pytest.mark.parametrize("biot_modulus", [0.0, 2e9], ids=["dry", "saturated"])
+def test_p_wave_arrival_from_dem_small_strain_moduli(biot_modulus):
+    """Ten REV zones: the pulse lasts 1/1.5 of the transit (P2PSand on this mesh: +1.6 % dry, +2.2 %
+    saturated from discretisation). Predicted from each REV's quasi-static oedometric *loading*
+    modulus d sigma_zz / d eps_zz in compression (a one-sided probe; the pulse is compressive and
+    the REVs are K0-loaded, their unloading modulus is ~25 % higher), not from ``moduli()``, the
+    affine upper bound kept for the time step."""
+    c = column_config("rev_yade", *ENGINES["rev_yade"], biot_modulus=biot_modulus, lateral="tied")
     model = equilibrated_column(c)
-    measured, predicted = p_wave_arrival(model)
+    try:
+        constrained = -model.material.probe(-Z_AXIS, one_sided=True)[:, 2, 2]   # d sigma = -M |d eps|
+        bulk, shear = model.material.moduli()
+        assert np.all(constrained < bulk + 4 * shear / 3)       # the affine bound is an upper bound
+        measured, predicted = p_wave_arrival(model, amplitude=2e-3, transits=1.5, constrained_modulus=constrained)
+    finally:
+        model.material.close()
     assert measured == pytest.approx(predicted, rel=0.05)

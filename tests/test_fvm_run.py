@@ -1,4 +1,5 @@
-"""Whole runs through the CLI: results survive a kill; resume equals an unbroken run bit for bit."""
+"""Whole runs through the CLI: results survive a kill; resume equals an unbroken run bit for bit
+(every engine, DEM included: checkpoints reload the state they write, see fvm.run.save_checkpoint)."""
 import os
 import signal
 import subprocess
@@ -32,15 +33,21 @@ strongest = 6.0
 kind = "rayleigh"
 ratio = 0.02
 frequency = 5.0
+{{extra}}
 """
 
 
-MATERIALS = {"elastic": "shear_modulus = 30e6\npoisson = 0.3", "p2psand": "relative_density = 0.6"}
+MATERIALS = {"elastic": "shear_modulus = 30e6\npoisson = 0.3", "p2psand": "relative_density = 0.6",
+             "rev_yade": "relative_density = 0.6\nn_particles = 300\nmodel = 1\nscale = 100.0\nworkers = 2"}
+# the DEM run uses the embedded default's packings (same zone stresses) and a short window
+EXTRA = {"rev_yade": "[soil]\ndensity = 1950.0\nk0 = 0.5\n[equilibrium]\nratio = 1e-2\nmax_steps = 400"}
+RESUME = {"elastic": (3.0, 300), "p2psand": (3.0, 300), "rev_yade": (0.03, 6)}  # duration (s), rows before kill
 
 
 def start(tmp_path, name, duration, checkpoint, engine="elastic"):
     cfg = tmp_path / f"{name}.toml"
-    cfg.write_text(CONFIG.format(duration=duration, checkpoint=checkpoint, engine=engine, material=MATERIALS[engine]))
+    cfg.write_text(CONFIG.format(duration=duration, checkpoint=checkpoint, engine=engine, material=MATERIALS[engine],
+                                 extra=EXTRA.get(engine, "")))
     out = tmp_path / name
     env = {**os.environ, "HDF5_USE_FILE_LOCKING": "FALSE"}
     proc = subprocess.Popen([sys.executable, "-m", "fvm", "run", str(cfg), "--out", str(out)], cwd=REPO, env=env,
@@ -76,10 +83,12 @@ def test_killed_run_leaves_readable_file(tmp_path):
     assert "[motion]" in data["attrs"]["config"]
 
 
-@pytest.mark.parametrize("engine", sorted(MATERIALS))
+@pytest.mark.parametrize("engine", ["elastic", "p2psand", pytest.param("rev_yade", marks=pytest.mark.yade)])
 def test_resume_equals_unbroken_run(tmp_path, engine):
-    cfg, out, proc = start(tmp_path, "broken", 3.0, 1e-4, engine)  # checkpoint at every output row
-    kill_when(proc, lambda: (out / "checkpoint.pkl").exists() and rows(out / "results.h5") >= 300)
+    duration, kill_rows = RESUME[engine]
+    cfg, out, proc = start(tmp_path, "broken", duration, 1e-4, engine)  # checkpoint at every output row
+    kill_when(proc, lambda: (out / "checkpoint.pkl").exists() and rows(out / "results.h5") >= kill_rows,
+              timeout=900)  # DEM on a cold packing cache: preparation first
     killed_at = rows(out / "results.h5")
     run.run(None, out, resume=True)
     unbroken = run.run(cfg, tmp_path / "unbroken")

@@ -167,14 +167,29 @@ def test_inertial_term_share_of_q_grows_with_inertial_number():
     assert share_hi > share_lo
 
 
-@pytest.mark.slow  # 200 s of wall-REV preparation on a cold cache, for a known gap
-@pytest.mark.xfail(reason="300-sphere wall REV: wall layers make its interior much denser than a periodic "
-                          "REV at the same global e (q at 1 % isochoric strain 307 vs 51 kPa); see docs/rev_yade.md",
-                   strict=False)
-def test_periodic_and_wall_revs_agree_at_slow_rate():
-    q_per = _q_share("periodic", 2e-3, strain=0.01, e0=testing.WALL_E0)[2]
-    q_wall = _q_share("walls", 2e-3, strain=0.01, e0=testing.WALL_E0)[2]
-    assert abs(q_per - q_wall) <= 0.05 * q_per
+def _critical_state_q(boundary):
+    """Drained triaxial compression at p' 100 kPa, I ~ 3e-3, to 30 %: mean q over eps_a > 20 % (Pa)."""
+    from fvm import element_test as et
+    from rev_yade import Pool
+    cfg = testing.test_config(boundary)
+    testing.packing(boundary, testing.ISO, e0=testing.WALL_E0)
+    rate = 3e-3 * math.sqrt(100e3 / cfg.density) / cfg.d50
+    spec = et.ElementTest(kind="triaxial", drainage="drained", p0=100e3, max_strain=0.30, strain_increment=4e-4,
+                          dt=4e-4 / rate, zone_data={"void_ratio": testing.WALL_E0})
+    with Pool(cfg, backend="inline", n_workers=1) as pool:
+        r = et.run(pool, spec)
+    return float(np.mean(r.q[r.eps_a > 0.2])), float(r.q.max())
+
+
+def test_periodic_and_wall_revs_agree_at_critical_state():
+    """Same packing specification (N 300, e0 0.80, 100 kPa, seed), slow drained compression: q at
+    critical state within 5 %. (Their peaks differ: 300 spheres between flat walls leave loose wall
+    layers, so the interior is denser than the periodic REV at the same global e; measured peaks
+    315 vs 426 kPa.)"""
+    q_per, peak_per = _critical_state_q("periodic")
+    q_wall, peak_wall = _critical_state_q("walls")
+    assert abs(q_wall - q_per) <= 0.05 * q_per
+    assert peak_wall > peak_per                    # the denser interior shows in the peak
 
 
 def test_subcycling_keeps_dem_time_equal_to_macro_time():
@@ -237,3 +252,24 @@ def test_servo_unloads_and_reports_its_budget():
     assert rev.centre_volume()[1] > v0
     with pytest.raises(RuntimeError, match="e reached"):
         rev.servo(2.0 * LOW, 0.0025, 20)
+
+
+def test_wall_rev_follows_the_imposed_velocity_gradient():
+    """Wall faces move with the affine velocity of the imposed L: box sizes grow as prod(1 + D_kk dt)
+    and the z walls translate apart in x by L_z * L_xz dt per macro step."""
+    O = _y().O
+    rev, _ = testing.packing("walls", testing.ISO, e0=testing.WALL_E0)
+    grad = np.diag([30.0, 20.0, -60.0])
+    grad[0, 2] = 40.0
+    dt = 20 * rev.meta["dt_crit"]
+    size0 = np.diag(rev.centre_volume()[2]).copy()
+    zlo, zhi = rev.wall_ids[4], rev.wall_ids[5]
+    shift0 = O.bodies[zhi].state.pos[0] - O.bodies[zlo].state.pos[0]
+    expected_shift = 0.0
+    for _ in range(5):
+        expected_shift += grad[0, 2] * np.diag(rev.centre_volume()[2])[2] * dt
+        rev.step(grad, dt)
+    size = np.diag(rev.centre_volume()[2])
+    np.testing.assert_allclose(size / size0, (1 + np.diag(grad) * dt) ** 5, rtol=1e-9)
+    shift = O.bodies[zhi].state.pos[0] - O.bodies[zlo].state.pos[0] - shift0
+    assert shift == pytest.approx(expected_shift, rel=1e-9)
