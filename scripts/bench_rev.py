@@ -6,7 +6,8 @@
 
 `dem_column_throughput()` (also used by scripts/bench_column.py): REV particle-steps/s summed over
 the workers while the FVM host steps a small DEM column, vs raw YADE stepping the same packings
-one after the other in one process.
+(a) one after the other in one process and (b) split over as many concurrent processes as workers
+(`raw_parallel`, the like-for-like baseline on the same cores).
 
 The machine may be shared: the figures are wall-clock and include other users' load.
 """
@@ -102,6 +103,9 @@ def dem_column_throughput(zones: int = 2, workers: int = 2, n: int = 300, scale:
         m.material.close()
     host = float(n * nsub.sum() * macro / wall)
     off = st["rev_offsets"]
+    blobs = [st["rev_bytes"][off[z]:off[z + 1]].tobytes() for z in range(zones)]
+    shares = np.array_split(np.arange(zones), workers)
+    parallel = raw_parallel(cfg, [[blobs[z] for z in sh] for sh in shares], [[int(nsub[z]) * macro for z in sh] for sh in shares])
     revs = [Rev.from_bytes(cfg, st["rev_bytes"][off[z]:off[z + 1]].tobytes()) for z in range(zones)]
     for r in revs:
         r.activate()
@@ -114,8 +118,50 @@ def dem_column_throughput(zones: int = 2, workers: int = 2, n: int = 300, scale:
     return dict(zones=zones, workers=workers, n_particles=n, scale=scale, macro_steps=macro,
                 macro_dt=float(m.dt), n_sub=nsub.tolist(), host_wall_s=wall,
                 rev_particle_steps_per_s=host, raw_particle_steps_per_s=raw, ratio=host / raw,
-                ratio_per_worker=host / raw / workers, loadavg=os.getloadavg(),
-                note="ratio: summed over workers vs raw YADE in one process (ideal = workers)")
+                ratio_per_worker=host / raw / workers, raw_parallel_particle_steps_per_s=parallel,
+                ratio_to_raw_parallel=host / parallel, loadavg=os.getloadavg(),
+                note="ratio: summed over workers vs raw YADE in one process (ideal = workers); "
+                     "ratio_to_raw_parallel: vs raw YADE in `workers` concurrent processes, the same "
+                     "packings split as the pool splits them (ideal = 1, target >= 0.95)")
+
+
+RAW_CHILD = """
+import os, sys, time
+os.environ["OMP_NUM_THREADS"] = "1"
+import pickle
+from rev_yade.scene import Rev
+cfg, blobs, steps, start = pickle.load(open(sys.argv[1], "rb"))
+revs = [Rev.from_bytes(cfg, b) for b in blobs]
+for r in revs:
+    r.activate(); r.run_steps(5)
+while time.time() < start:
+    time.sleep(0.001)
+t = time.perf_counter()
+for r, k in zip(revs, steps):
+    r.activate(); r.run_steps(k)
+print(cfg.n_particles * sum(steps) / (time.perf_counter() - t))
+"""
+
+
+def raw_parallel(cfg, blobs_per_process, steps_per_process) -> float:
+    """Raw YADE in len(blobs_per_process) concurrent processes (common start time): summed
+    particle-steps/s, the fair baseline for a pool of that many workers on as many cores."""
+    import pickle
+    import subprocess
+    import sys
+    import tempfile
+
+    start = time.time() + 8.0   # after every child has imported YADE and loaded its scenes
+    with tempfile.TemporaryDirectory() as d:
+        procs = []
+        for k, (blobs, steps) in enumerate(zip(blobs_per_process, steps_per_process)):
+            f = Path(d) / f"job{k}.pkl"
+            f.write_bytes(pickle.dumps((cfg, blobs, steps, start)))
+            procs.append(subprocess.Popen([sys.executable, "-c", RAW_CHILD, str(f)], stdout=subprocess.PIPE,
+                                          stderr=subprocess.DEVNULL, text=True,
+                                          env=dict(os.environ, OMP_NUM_THREADS="1")))
+        rates = [float(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+    return float(sum(rates))
 
 
 def main():
