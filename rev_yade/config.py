@@ -13,7 +13,7 @@ from pathlib import Path
 
 from . import psd
 
-CACHE_VERSION = 9  # bump when preparation changes what a packing is
+CACHE_VERSION = 10  # bump when preparation changes what a packing is
 
 
 @dataclasses.dataclass(frozen=True)

@@ -4,7 +4,7 @@ The REV is servo-driven (strain rate proportional to the stress error, `Rev.serv
 compaction (isotropic straining) to the goal's mean stress with a compaction friction mu_c (rolling friction scaled alike,
 mu_r,c = mu_r mu_c / mu), then mu and mu_r restored on all contacts, then consolidation to the full
 goal stress (each component within stress_tol/4 of |p_goal|, unbalanced force ratio < 0.01), then
-settling (`settle`: the stress must stay within stress_tol through a quiet spell). The
+settling (`settle`: hold and re-servo until the stress stays within stress_tol/2). The
 final void ratio decreases with mu_c, which is tuned by secant/bisection until |e - e0| <= e_tol.
 (Restoring the friction before the deviatoric part: a low-friction packing cannot carry K0 = 0.5.)
 """
@@ -44,30 +44,26 @@ def settle_steps(cfg: RevConfig) -> int:
 
 
 def settle(rev: Rev, goal: np.ndarray, cfg: RevConfig, log=None) -> tuple[int, float]:
-    """Hold the consolidated REV at zero strain rate and re-servo until the stress *stays* within
-    stress_tol of |p_goal| on every component after a quiet spell: the servo stops on a state that
-    still moves (unbalanced force ~1e-2), and a loose, low-stress packing then relaxes by a few %.
-    Keeps the best quiet state of SETTLE_ROUNDS (a fragile low-stress packing may keep creeping:
-    its error is logged and returned). -> (rounds, max error / |p_goal| after the quiet spell)."""
+    """Age the consolidated REV: hold it at zero strain rate and re-servo, until its stress stays
+    within stress_tol/2 of |p_goal| on every component through a quiet spell (the servo stops on a
+    state that still moves, and a loose low-stress packing then relaxes by a few %). If
+    SETTLE_ROUNDS do not suffice (a fragile packing keeps creeping), the last re-servo's state is
+    kept: at the goal, with a residual drift of about the last quiet error (logged).
+    -> (rounds, max error / |p_goal| after the last quiet spell)."""
     p = abs(np.trace(goal)) / 3
     mask = np.ones((3, 3)) if rev.periodic else np.eye(3)
-    best = None
     for k in range(1, SETTLE_ROUNDS + 1):
         rev.set_velocity_gradient(np.zeros((3, 3)))
         rev.run_steps(settle_steps(cfg))
         err = float(np.abs((rev.servo_stress() - goal) * mask).max()) / p
         if log:
             log(f"  settling round {k}: stress error {err:.2%} of p after {settle_steps(cfg)} quiet steps")
-        if best is None or err < best[1]:
-            best = (k, err, rev.to_bytes())
-        if err <= cfg.stress_tol:
-            break
+        if err <= cfg.stress_tol / 2:
+            return k, err
         rev.servo(goal, cfg.stress_tol / 4, prep_budget(cfg), what="settling")
-    if best[0] != k:
-        rev.load_bytes(best[2])
-    if best[1] > cfg.stress_tol and log:
-        log(f"  settling: best quiet state {best[1]:.2%} off the goal (stress_tol {cfg.stress_tol:.0%})")
-    return best[0], best[1]
+    if log:
+        log(f"  settling: still drifting {err:.2%} per quiet spell after {SETTLE_ROUNDS} rounds; kept at the goal")
+    return SETTLE_ROUNDS, err
 
 
 def _void_ratio(rev: Rev) -> float:

@@ -55,8 +55,10 @@ def materials(cfg: RevConfig):
     return grain, wall
 
 
-def engines(cfg: RevConfig, damping: float):
+def engines(cfg: RevConfig, damping: float | None = None):
+    """The REV's engine list; Cundall damping ``damping`` (default cfg.damping)."""
     w = _y().w
+    damping = cfg.damping if damping is None else damping
     return [
         w.ForceResetter(),
         w.InsertionSortCollider([w.Bo1_Sphere_Aabb(), w.Bo1_Box_Aabb()]),

@@ -10,6 +10,7 @@ import os
 import pickle
 import struct
 import sys
+import time
 import traceback
 
 import numpy as np
@@ -18,6 +19,11 @@ from .config import RevConfig
 
 DIAG_KEYS = ("stress", "stress_contact", "stress_boundary", "stress_inertial", "porosity",
              "coordination", "kinetic_energy", "inertial_number", "n_sub", "volume", "time")
+
+
+def _progress(line: str) -> None:
+    """Packing progress on stderr (a local worker's stderr is the host's)."""
+    print(f"[packings] {line}", file=sys.stderr, flush=True)
 
 
 def _stack(results: list[dict]) -> dict:
@@ -41,12 +47,19 @@ class Worker:
         """arg: list of (zone, stress[3,3], e0, seed) -> dict(meta list, K, G, measures)."""
         from .packing import load_or_prepare
         metas, res, kk, gg = [], [], [], []
-        for zone, stress, e0, seed in arg:
+        t0 = time.monotonic()
+        for done, (zone, stress, e0, seed) in enumerate(arg, start=1):
+            t = time.monotonic()
             try:
-                rev, loaded = load_or_prepare(self.cfg, stress, e0, seed)
+                rev, loaded = load_or_prepare(self.cfg, stress, e0, seed,
+                                              log=lambda line, z=zone: _progress(f"zone {z}: {line.strip()}"))
             except (RuntimeError, ValueError) as exc:
                 raise RuntimeError(f"zone {zone} (goal stress {np.round(np.diag(stress))} Pa, e0 {e0:.4f}): "
                                    f"{exc}") from None
+            elapsed = time.monotonic() - t0
+            how = "loaded from the cache" if loaded else f"prepared in {time.monotonic() - t:.0f} s"
+            _progress(f"zone {zone} {how} (e {rev.meta['e']:.4f}); {done}/{len(arg)} of this worker's zones, "
+                      f"elapsed {elapsed:.0f} s, ETA {elapsed / done * (len(arg) - done):.0f} s")
             self.revs[zone] = rev
             k, g = rev.affine_moduli()
             kk.append(k)
