@@ -94,7 +94,6 @@ def prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) 
     # goal by the consolidation servo (e changes by ~1e-4 with these stiff contacts)
     iso = np.eye(3) * min(np.trace(goal) / 3, -P_COMPACT_MIN)
     budget = prep_budget(cfg)
-    stress_now = np.zeros((3, 3))
 
     failures: list[str] = []
 
@@ -117,7 +116,6 @@ def prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) 
                 raise RuntimeError(f"packing: {len(failures)} servo runs failed (tried mu_c, e: "
                                    f"{tried + [(mu_c, _void_ratio(rev))]}); last: {exc}") from None
         e = _void_ratio(rev)
-        stress_now[:] = rev.servo_stress()
         tried.append((mu_c, e))
         tried_v.append((mu_c, e))
         if log:
@@ -154,7 +152,7 @@ def prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) 
         for _ in range(6):
             e, ok = trial(mu)
             if ok and (best is None or abs(e - e0) < abs(best[1] - e0)):
-                best = (mu, e, rev.to_bytes(), stress_now.copy(), cloud_seed)
+                best = (mu, e, rev.to_bytes(), cloud_seed)
             if ok and abs(e - e0) <= cfg.e_tol:
                 break
             mu = next_mu()
@@ -165,7 +163,7 @@ def prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) 
     if best is None:
         raise RuntimeError(f"packing: no servo run reached the goal stress {np.round(np.diag(goal))} Pa "
                            f"(tried mu_c, e: {tried}); last: {failures[-1]}")
-    mu_c, e_c, data, _, cloud_seed = best
+    mu_c, e_c, data, cloud_seed = best
     if abs(e_c - e0) > cfg.e_tol:
         raise ValueError(f"packing: cannot reach void ratio e0 = {e0} (tried mu_c, e: {tried})")
     rev.load_bytes(data)

@@ -25,6 +25,24 @@ def packing(boundary="periodic", stress=ISO, e0=TEST_E0, seed=1, **kw):
     return load_or_prepare(cfg, stress, e0, seed)
 
 
+def drained_triaxial(boundary: str, e0: float, max_strain: float, increment: float,
+                     inertial_number: float = 3e-3):
+    """Drained triaxial compression from the cached 100 kPa isotropic packing (prepared if missing)
+    through fvm.element_test on an inline pool, at inertial number ~ inertial_number."""
+    import math
+
+    from fvm import element_test as et
+
+    from .pool import Pool
+    cfg = test_config(boundary)
+    packing(boundary, ISO, e0=e0)
+    rate = inertial_number * math.sqrt(100e3 / cfg.density) / cfg.d50
+    spec = et.ElementTest(kind="triaxial", drainage="drained", p0=100e3, max_strain=max_strain,
+                          strain_increment=increment, dt=increment / rate, zone_data={"void_ratio": e0})
+    with Pool(cfg, backend="inline", n_workers=1) as pool:
+        return et.run(pool, spec, engine="rev_yade")
+
+
 def with_(cfg: RevConfig, **kw) -> RevConfig:
     return dataclasses.replace(cfg, **kw)
 

@@ -78,11 +78,11 @@ def dem_column_throughput(zones: int = 2, workers: int = 2, n: int = 300, scale:
                           macro: int = 40) -> dict:
     """Host-driven DEM column (zones x 1 m, saturated, K0 0.5, at rest under gravity): REV
     particle-steps/s summed over workers over `macro` host steps, vs raw YADE (`O.step` loop) on
-    the same packings (scene bytes from the pool) in this process. Packings come from the cache."""
+    the same packings (scene bytes from the pool) in one process and in `workers` concurrent ones.
+    Packings come from the cache."""
     import tempfile
 
     from fvm import config as fcfg, run
-    from rev_yade.scene import Rev
 
     with tempfile.TemporaryDirectory() as d:
         f = Path(d) / "col.toml"
@@ -105,16 +105,9 @@ def dem_column_throughput(zones: int = 2, workers: int = 2, n: int = 300, scale:
     off = st["rev_offsets"]
     blobs = [st["rev_bytes"][off[z]:off[z + 1]].tobytes() for z in range(zones)]
     shares = np.array_split(np.arange(zones), workers)
-    parallel = raw_parallel(cfg, [[blobs[z] for z in sh] for sh in shares], [[int(nsub[z]) * macro for z in sh] for sh in shares])
-    revs = [Rev.from_bytes(cfg, st["rev_bytes"][off[z]:off[z + 1]].tobytes()) for z in range(zones)]
-    for r in revs:
-        r.activate()
-        r.run_steps(5)
-    t = time.perf_counter()
-    for r, k in zip(revs, nsub):
-        r.activate()
-        r.run_steps(int(k) * macro)
-    raw = float(n * nsub.sum() * macro / (time.perf_counter() - t))
+    steps = [int(k) * macro for k in nsub]
+    parallel = raw_parallel(cfg, [[blobs[z] for z in sh] for sh in shares], [[steps[z] for z in sh] for sh in shares])
+    raw = raw_parallel(cfg, [blobs], [steps])   # all packings one after the other in one process
     return dict(zones=zones, workers=workers, n_particles=n, scale=scale, macro_steps=macro,
                 macro_dt=float(m.dt), n_sub=nsub.tolist(), host_wall_s=wall,
                 rev_particle_steps_per_s=host, raw_particle_steps_per_s=raw, ratio=host / raw,
@@ -144,8 +137,8 @@ print(cfg.n_particles * sum(steps) / (time.perf_counter() - t))
 
 
 def raw_parallel(cfg, blobs_per_process, steps_per_process) -> float:
-    """Raw YADE in len(blobs_per_process) concurrent processes (common start time): summed
-    particle-steps/s, the fair baseline for a pool of that many workers on as many cores."""
+    """Raw YADE in len(blobs_per_process) concurrent processes (common start time), each stepping
+    its scenes one after the other: summed particle-steps/s (one process: the plain raw rate)."""
     import pickle
     import subprocess
     import sys

@@ -9,7 +9,7 @@ import pytest
 
 from fvm import element_test as et
 from p2psand import P2PSand
-from rev_yade import Pool, testing
+from rev_yade import testing
 
 pytestmark = [pytest.mark.yade, pytest.mark.slow]
 END_STRAIN, INCREMENT = 0.30, 4e-4
@@ -22,13 +22,7 @@ def end_friction_angle(r):
 
 
 def dem_triaxial(e0):
-    cfg = testing.test_config("periodic")
-    testing.packing("periodic", testing.ISO, e0=e0)  # cached 300-sphere packing at 100 kPa
-    rate = 3e-3 * math.sqrt(100e3 / cfg.density) / cfg.d50  # inertial number ~ 3e-3: quasi-static
-    spec = et.ElementTest(kind="triaxial", drainage="drained", p0=100e3, max_strain=END_STRAIN,
-                          strain_increment=INCREMENT, dt=INCREMENT / rate, zone_data={"void_ratio": e0})
-    with Pool(cfg, backend="inline", n_workers=1) as pool:
-        return et.run(pool, spec, engine="rev_yade")
+    return testing.drained_triaxial("periodic", e0, END_STRAIN, INCREMENT)  # I ~ 3e-3: quasi-static
 
 
 def p2psand_triaxial(e0):

@@ -169,15 +169,7 @@ def test_inertial_term_share_of_q_grows_with_inertial_number():
 
 def _critical_state_q(boundary):
     """Drained triaxial compression at p' 100 kPa, I ~ 3e-3, to 30 %: mean q over eps_a > 20 % (Pa)."""
-    from fvm import element_test as et
-    from rev_yade import Pool
-    cfg = testing.test_config(boundary)
-    testing.packing(boundary, testing.ISO, e0=testing.WALL_E0)
-    rate = 3e-3 * math.sqrt(100e3 / cfg.density) / cfg.d50
-    spec = et.ElementTest(kind="triaxial", drainage="drained", p0=100e3, max_strain=0.30, strain_increment=4e-4,
-                          dt=4e-4 / rate, zone_data={"void_ratio": testing.WALL_E0})
-    with Pool(cfg, backend="inline", n_workers=1) as pool:
-        r = et.run(pool, spec)
+    r = testing.drained_triaxial(boundary, testing.WALL_E0, max_strain=0.30, increment=4e-4)
     return float(np.mean(r.q[r.eps_a > 0.2])), float(r.q.max())
 
 

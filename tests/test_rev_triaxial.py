@@ -1,24 +1,14 @@
 """Drained triaxial compression on a REV through the shared element-test driver (fvm.element_test):
 a dense packing peaks and dilates, a loose one contracts (300-sphere periodic REVs, I ~ 3e-3)."""
-import math
-
 import pytest
 
-from rev_yade import Pool, testing
+from rev_yade import testing
 
 pytestmark = [pytest.mark.yade, pytest.mark.slow]
 
 
 def _triaxial(e0):
-    from fvm import element_test as et
-    cfg = testing.test_config("periodic")
-    testing.packing("periodic", testing.ISO, e0=e0)     # cached packing at p' = 100 kPa
-    rate = 3e-3 * math.sqrt(100e3 / cfg.density) / cfg.d50   # I ~ 3e-3
-    inc = 2e-4
-    spec = et.ElementTest(kind="triaxial", drainage="drained", p0=100e3, K0=1.0, max_strain=0.10,
-                          strain_increment=inc, dt=inc / rate, zone_data=dict(void_ratio=e0))
-    with Pool(cfg, backend="inline", n_workers=1) as pool:
-        return et.run(pool, spec, engine="rev_yade")
+    return testing.drained_triaxial("periodic", e0, max_strain=0.10, increment=2e-4)   # I ~ 3e-3
 
 
 @pytest.mark.parametrize("e0, dense", [(0.62, True), (testing.WALL_E0, False)])
