@@ -5,6 +5,7 @@ final.vtu, figures/*.png, log.txt.
 """
 from __future__ import annotations
 
+import json
 import os
 import pickle
 import shutil
@@ -202,6 +203,7 @@ def run(config_path, out_dir, resume: bool = False) -> Path:
         print(cost_estimate(model, duration, seconds_per_step), file=sys.stderr, flush=True)
     prog = Progress("shaking", duration)
     last_checkpoint = _time.monotonic()
+    timing0 = _timing(model.material)
     start = _time.perf_counter()
     try:
         while model.time < duration - 0.5 * model.dt:
@@ -219,11 +221,34 @@ def run(config_path, out_dir, resume: bool = False) -> Path:
         writer.close()
     save_checkpoint(checkpoint_path, model, n_rows(results_path))
     wall = _time.perf_counter() - start
-    print(f"shaking: {model.n_steps} steps of {model.dt:.3e} s in {wall:.1f} s wall", file=sys.stderr)
+    breakdown = wall_breakdown(wall, timing0, _timing(model.material))
+    line = breakdown.pop("line")
+    (out / "timing.json").write_text(json.dumps(breakdown, indent=1))
+    print(f"shaking: {model.n_steps} steps of {model.dt:.3e} s in {wall:.1f} s wall{line}", file=sys.stderr)
     model.material.close()
     write_paraview(results_path, out)
     from .plots import plot_run
     plot_run(results_path, out / "figures")
+    return out
+
+
+def _timing(material):
+    fn = getattr(material, "timing", None)
+    return fn() if fn is not None else None
+
+
+def wall_breakdown(wall: float, before: dict | None, after: dict | None) -> dict:
+    """Shaking wall time (s) split into the material's step calls and the rest (host: FVM, output,
+    checkpoints), with each worker's busy share, from two `timing()` snapshots of the material."""
+    out = {"shaking_s": wall, "line": ""}
+    if before is None or after is None:
+        return out
+    material = after["step_wall"] - before["step_wall"]
+    busy = np.asarray(after["worker_busy"]) - np.asarray(before["worker_busy"])
+    share = busy / material if material > 0 else busy * 0
+    out.update(material_s=material, host_s=wall - material, worker_busy_s=busy.tolist(), worker_share=share.tolist())
+    out["line"] = (f": material {material:.1f} s (workers busy {', '.join(f'{x:.0%}' for x in share)} of it), "
+                   f"host and output {wall - material:.1f} s")
     return out
 
 

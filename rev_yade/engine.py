@@ -1,7 +1,9 @@
 """Config adapter: the ``rev_yade`` engine of ``fvm`` runs (entry point in pyproject).
 
 ``[material]`` keys: ``relative_density`` or ``void_ratio`` (each REV is prepared at its own
-zone's initial stress and this density), ``workers`` (default: one per core), ``backend``
+zone's initial stress and this density), ``e_min`` / ``e_max`` (the void-ratio limits that turn
+``relative_density`` into e = e_max - Dr (e_max - e_min); default Toyoura's 0.6 / 1.0, see
+docs/rev_yade.md for the REVs' own limits), ``workers`` (default: one per core), ``backend``
 ('local' or 'mpi'), ``timeout`` (s, per macro step), and any :class:`rev_yade.RevConfig` field
 (``n_particles``, ``model``, ``scale``, ``damping``, ``boundary``, ``seed``, ...).
 """
@@ -15,6 +17,7 @@ from .config import RevConfig
 
 POOL_KEYS = {"workers": int, "backend": str, "timeout": float}
 DENSITY_KEYS = ("relative_density", "void_ratio")
+LIMIT_KEYS = {"e_min": 0.6, "e_max": 1.0}   # Toyoura (design.md), used with relative_density
 
 
 class RevEngine:
@@ -26,11 +29,15 @@ class RevEngine:
         t.get("workers", int, 0, lambda v: v >= 1, "must be >= 1")
         t.choice("backend", ("local", "mpi"), "local")
         t.get("timeout", float, 600.0, lambda v: v > 0, "must be > 0 s")
+        e_min = t.get("e_min", float, LIMIT_KEYS["e_min"], lambda v: v > 0, "must be > 0")
+        t.get("e_max", float, LIMIT_KEYS["e_max"], lambda v: v > e_min, f"must be > e_min = {e_min}")
+        if "void_ratio" in table and set(LIMIT_KEYS) & set(table):
+            raise ConfigError("[material] e_min / e_max apply to relative_density only, not to void_ratio")
         fields = {f.name: f for f in dataclasses.fields(RevConfig)}
-        for key in set(table) - set(DENSITY_KEYS) - set(POOL_KEYS):
+        for key in set(table) - set(DENSITY_KEYS) - set(POOL_KEYS) - set(LIMIT_KEYS):
             if key not in fields:
                 raise ConfigError(f"[material] unknown key {key!r} for rev_yade "
-                                  f"(known: {', '.join(sorted(set(fields) | set(POOL_KEYS) | set(DENSITY_KEYS)))})")
+                                  f"(known: {', '.join(sorted(set(fields) | set(POOL_KEYS) | set(DENSITY_KEYS) | set(LIMIT_KEYS)))})")
             t.used.add(key)
         t.finish()
         try:
@@ -49,7 +56,15 @@ class RevEngine:
 
         pool = Pool(self._rev_config(table), n_workers=table.get("workers"), backend=table.get("backend", "local"),
                     timeout=table.get("timeout", 600.0))
-        return _ConfiguredPool(pool, table, DENSITY_KEYS)
+        return _ConfiguredPool(pool, {"void_ratio": initial_void_ratio(table)}, ("void_ratio",))
+
+
+def initial_void_ratio(table) -> float:
+    """The REVs' void ratio from a [material] table: void_ratio, or e_max - Dr (e_max - e_min)."""
+    if "void_ratio" in table:
+        return float(table["void_ratio"])
+    lim = {k: float(table.get(k, v)) for k, v in LIMIT_KEYS.items()}
+    return lim["e_max"] - float(table["relative_density"]) * (lim["e_max"] - lim["e_min"])
 
 
 class _ConfiguredPool(WithDensity):

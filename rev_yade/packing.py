@@ -82,6 +82,38 @@ def _check_goal(cfg: RevConfig, stress: np.ndarray) -> np.ndarray:
     return stress
 
 
+def compact(rev: Rev, cfg: RevConfig, mu_c: float, iso: np.ndarray, ptol: float, budget: int) -> float:
+    """Compact ``rev`` isotropically to the mean stress of ``iso`` with compaction friction mu_c
+    (rolling friction scaled alike), then restore mu and mu_r. -> void ratio."""
+    rev.set_friction(mu_c, cfg.mu_r * mu_c / cfg.mu if cfg.mu > 0 else 0.0)
+    rev.servo(iso, ptol, budget, mean_only=True, what=f"compaction (mu_c {mu_c:.3f})")
+    rev.set_friction(cfg.mu, cfg.mu_r)
+    return _void_ratio(rev)
+
+
+def void_ratio_limits(cfg: RevConfig, p: float, seeds=(1, 2, 3)) -> dict:
+    """The REVs' own void-ratio range at mean stress p (Pa, compression-positive): e_min from
+    frictionless compaction (mu_c = 0), e_max from compaction at the highest friction the
+    preparation uses (mu_c = MU_C_MAX); one fresh cloud per seed. A frictionless packing seldom
+    meets the servo's unbalanced-force criterion: its e is kept when the stress is within stress_tol.
+    -> {'e_min': [...], 'e_max': [...], 'stress_error': [...]}"""
+    iso = -p * np.eye(3)
+    out = {"e_min": [], "e_max": [], "stress_error": []}
+    for seed in seeds:
+        for key, mu_c in (("e_min", 0.0), ("e_max", MU_C_MAX)):
+            rev = Rev.cloud(cfg, seed)
+            try:
+                compact(rev, cfg, mu_c, iso, cfg.stress_tol / 4, prep_budget(cfg))
+            except RuntimeError:
+                pass
+            err = float(np.abs(np.trace(rev.servo_stress()) / 3 + p) / p)
+            if err > cfg.stress_tol:
+                raise RuntimeError(f"void_ratio_limits: compaction at mu_c {mu_c} ended {err:.1%} off p = {p} Pa")
+            out[key].append(_void_ratio(rev))
+            out["stress_error"].append(err)
+    return out
+
+
 def prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) -> Rev:
     """Build a REV at void ratio e0 (+-e_tol) and stress [3,3] (tension-positive, Pa)."""
     goal = _check_goal(cfg, stress)
@@ -101,11 +133,9 @@ def prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) 
         """-> (e, servo reached its goal?); a trial whose servo runs out of budget counts as a miss
         (its e steers the search) and is never accepted."""
         rev.load_bytes(cloud_bytes)
-        rev.set_friction(mu_c, cfg.mu_r * mu_c / cfg.mu if cfg.mu > 0 else 0.0)
         ok = True
         try:
-            rev.servo(iso, ptol, budget, mean_only=True, what=f"compaction (mu_c {mu_c:.3f})")
-            rev.set_friction(cfg.mu, cfg.mu_r)
+            compact(rev, cfg, mu_c, iso, ptol, budget)
             rev.servo(goal, ptol, budget, what=f"consolidation (mu_c {mu_c:.3f})")
         except RuntimeError as exc:
             ok = False

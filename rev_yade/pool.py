@@ -1,7 +1,8 @@
 """`Pool`: the REV engine behind the `fvm.material.Material` protocol.
 
-Zones are split into contiguous, equal-size blocks, one per worker (equal particle counts, so equal
-cost). Backends: 'local' (one single-thread `python -m rev_yade.worker` subprocess per worker,
+Zones are dealt to the workers in turn (zone z to worker z mod N): a REV's cost per DEM step grows
+with its contact count, i.e. with depth in a column, and interleaving evens that out where
+contiguous blocks would give one worker all the deep zones. `timing()` tells how busy each worker was. Backends: 'local' (one single-thread `python -m rev_yade.worker` subprocess per worker,
 pickles over pipes), 'mpi' (rank 0 is the host, ranks 1..N-1 the workers; start the whole script
 with `mpiexec -n N`; on ranks > 0 the constructor serves requests and exits the process at close)
 and 'inline' (all REVs in this process, for tests and debugging).
@@ -253,7 +254,9 @@ class Pool:
                 raise ValueError(f"Pool.initialize: zone {z}: {err}") from None
         seeds = np.broadcast_to(np.asarray(self.cfg.seed if seed is None else seed, int), (nz,))
         self.nz = nz
-        self.zones = [np.asarray(z, int) for z in np.array_split(np.arange(nz), self.n_workers)]
+        self.zones = [np.arange(w, nz, self.n_workers) for w in range(self.n_workers)]
+        self._zone_seconds = np.zeros(nz)
+        self._step_calls, self._step_wall = 0, 0.0
         args = [[(int(z), stress[z], float(e0[z]), int(seeds[z])) for z in self.zones[w]]
                 for w in range(self.n_workers)]
         replies = self._call("init", args, timeout=None)
@@ -273,9 +276,21 @@ class Pool:
             raise ValueError(f"Pool.step: dt must be > 0 s, got {dt}")
         grad = strain_rate if spin is None else strain_rate + np.asarray(spin, float)
         args = [(self.zones[w].tolist(), grad[self.zones[w]], float(dt)) for w in range(self.n_workers)]
-        self._diag = self._gather(self._call("step", args))
+        t = time.perf_counter()
+        self._diag = self._gather(self._call("step", args), DIAG_KEYS + ("seconds",))
+        self._step_wall += time.perf_counter() - t
+        self._step_calls += 1
+        self._zone_seconds += self._diag.pop("seconds")
         self._stress = self._diag["stress"].copy()
         return self._stress.copy()
+
+    def timing(self) -> dict:
+        """Wall-clock accounting of the steps so far (s): ``step_wall`` in `step` calls (host side,
+        IPC included), ``zone_busy`` [nz] stepping and homogenising each REV, ``worker_busy``
+        [n_workers]; ``worker_share`` = worker_busy / step_wall (1 = never idle)."""
+        busy = np.array([self._zone_seconds[z].sum() for z in self.zones])
+        return dict(steps=self._step_calls, step_wall=self._step_wall, zone_busy=self._zone_seconds.copy(),
+                    worker_busy=busy, worker_share=busy / self._step_wall if self._step_wall else busy * 0)
 
     def moduli(self) -> tuple[np.ndarray, np.ndarray]:
         """Affine (Voigt) bulk and shear moduli [nz] (Pa) of each packing: upper bounds."""

@@ -18,24 +18,25 @@ def test_config(boundary: str = "periodic", **kw) -> RevConfig:
     return RevConfig(**{**dict(n_particles=TEST_N, model=1, scale=10.0, boundary=boundary), **kw})
 
 
-def packing(boundary="periodic", stress=ISO, e0=TEST_E0, seed=1, **kw):
-    """(Rev, loaded?) from the default cache, prepared if missing."""
+def packing(boundary="periodic", stress=ISO, e0=TEST_E0, **kw):
+    """(Rev, loaded?) from the default cache, prepared if missing; kw: RevConfig fields (seed too)."""
     from .packing import load_or_prepare
     cfg = test_config(boundary, **kw)
-    return load_or_prepare(cfg, stress, e0, seed)
+    return load_or_prepare(cfg, stress, e0, cfg.seed)
 
 
 def drained_triaxial(boundary: str, e0: float, max_strain: float, increment: float,
-                     inertial_number: float = 3e-3):
+                     inertial_number: float = 3e-3, **cfg_fields):
     """Drained triaxial compression from the cached 100 kPa isotropic packing (prepared if missing)
-    through fvm.element_test on an inline pool, at inertial number ~ inertial_number."""
+    through fvm.element_test on an inline pool, at inertial number ~ inertial_number.
+    cfg_fields: RevConfig fields over the test defaults (e.g. n_particles, seed)."""
     import math
 
     from fvm import element_test as et
 
     from .pool import Pool
-    cfg = test_config(boundary)
-    packing(boundary, ISO, e0=e0)
+    cfg = test_config(boundary, **cfg_fields)
+    packing(boundary, ISO, e0=e0, **cfg_fields)
     rate = inertial_number * math.sqrt(100e3 / cfg.density) / cfg.d50
     spec = et.ElementTest(kind="triaxial", drainage="drained", p0=100e3, max_strain=max_strain,
                           strain_increment=increment, dt=increment / rate, zone_data={"void_ratio": e0})

@@ -71,9 +71,14 @@ class Worker:
         return dict(meta=metas, K=np.array(kk), G=np.array(gg), **_stack(res))
 
     def cmd_step(self, arg):
-        """arg: (zones, grad[k,3,3], dt) -> stacked measures."""
+        """arg: (zones, grad[k,3,3], dt) -> stacked measures and each REV's wall seconds."""
         zones, grads, dt = arg
-        return _stack([self.revs[z].step(g, dt) for z, g in zip(zones, grads)])
+        out, seconds = [], []
+        for z, g in zip(zones, grads):
+            t = time.perf_counter()
+            out.append(self.revs[z].step(g, dt))
+            seconds.append(time.perf_counter() - t)
+        return dict(_stack(out), seconds=np.array(seconds))
 
     def cmd_probe(self, arg):
         """arg: (zones, direction[3,3], strain, relax, one_sided) -> tangent responses [k,3,3] (Pa)."""

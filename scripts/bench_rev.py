@@ -99,12 +99,13 @@ def dem_column_throughput(zones: int = 2, workers: int = 2, n: int = 300, scale:
         nsub = np.asarray(pool.diagnostics()["n_sub"], int)
         st = pool.state()
         cfg = pool.cfg
+        shares = [z.tolist() for z in pool.zones]
+        timing = pool.timing()
     finally:
         m.material.close()
     host = float(n * nsub.sum() * macro / wall)
     off = st["rev_offsets"]
     blobs = [st["rev_bytes"][off[z]:off[z + 1]].tobytes() for z in range(zones)]
-    shares = np.array_split(np.arange(zones), workers)
     steps = [int(k) * macro for k in nsub]
     parallel = raw_parallel(cfg, [[blobs[z] for z in sh] for sh in shares], [[steps[z] for z in sh] for sh in shares])
     raw = raw_parallel(cfg, [blobs], [steps])   # all packings one after the other in one process
@@ -112,7 +113,8 @@ def dem_column_throughput(zones: int = 2, workers: int = 2, n: int = 300, scale:
                 macro_dt=float(m.dt), n_sub=nsub.tolist(), host_wall_s=wall,
                 rev_particle_steps_per_s=host, raw_particle_steps_per_s=raw, ratio=host / raw,
                 ratio_per_worker=host / raw / workers, raw_parallel_particle_steps_per_s=parallel,
-                ratio_to_raw_parallel=host / parallel, loadavg=os.getloadavg(),
+                ratio_to_raw_parallel=host / parallel, worker_share=timing["worker_share"].tolist(),
+                loadavg=os.getloadavg(),
                 note="ratio: summed over workers vs raw YADE in one process (ideal = workers); "
                      "ratio_to_raw_parallel: vs raw YADE in `workers` concurrent processes, the same "
                      "packings split as the pool splits them (ideal = 1, target >= 0.95)")

@@ -1,13 +1,15 @@
 """The seismic column with each engine: geostatic start, mass, P-wave arrival from the engine's moduli.
 
 The DEM case uses the embedded default's REVs (configs/column_default_dem.toml: 300 spheres, model 1
-x 100, one packing per zone depth, shared through the packing cache with `make run`)."""
+x 100, Dr 0.6 on the REVs' own void-ratio limits, one packing per zone depth, shared through the
+packing cache with `make run`)."""
 import numpy as np
 import pytest
 
 from column_cases import column_config, equilibrated_column, p_wave_arrival
 
-DEM = "relative_density = 0.6\nn_particles = 300\nmodel = 1\nscale = 100.0\ndamping = 0.6\nworkers = 2"
+DEM = ("relative_density = 0.6\ne_min = 0.557\ne_max = 0.969\nn_particles = 300\nmodel = 1\nscale = 100.0\n"
+       "damping = 0.6\nworkers = 2")
 # 300-sphere REVs never reach the default 1e-5 unbalanced-force ratio (stress granularity ~3e-3)
 DEM_EQUILIBRIUM = "[equilibrium]\nratio = 1e-2\nmax_steps = 400"
 ENGINES = {"p2psand": ("relative_density = 0.6", ""), "rev_yade": (DEM, DEM_EQUILIBRIUM)}
@@ -27,6 +29,22 @@ def test_geostatic_start_and_mass(engine):
         assert model.mass.sum() == pytest.approx(1950.0 * 10.0, rel=1e-12)
     finally:
         model.material.close()
+
+
+@pytest.mark.parametrize("engine", ["p2psand", pytest.param("rev_yade", marks=pytest.mark.yade)])
+def test_column_at_rest_keeps_its_effective_stress(engine):
+    """Saturated, constant lateral total stress, no input motion: 200 macro steps (~0.1 s) after
+    equilibrium, every zone keeps p' within 3 % (REVs at Toyoura's e 0.76 lost 44 % in the top zone
+    by 0.1 s and collapsed from the top down: docs/rev_yade.md)."""
+    model = equilibrated_column(column_config(engine, *ENGINES[engine]))
+    try:
+        p0 = -np.trace(model.effective_stress, axis1=1, axis2=2) / 3
+        for _ in range(200):
+            model.step()
+        p = -np.trace(model.effective_stress, axis1=1, axis2=2) / 3
+    finally:
+        model.material.close()
+    assert np.allclose(p, p0, rtol=0.03), p / p0
 
 
 @pytest.mark.parametrize("biot_modulus", [0.0, 2e9], ids=["dry", "saturated"])

@@ -28,7 +28,9 @@ def test_two_local_workers_bit_identical_to_one_process(inline_run):
     with Pool(testing.test_config(), backend="local", n_workers=2) as pool:
         assert isinstance(pool, Material)
         stresses, diag = testing.run_scenario(pool)
-        assert [z.tolist() for z in pool.zones] == [[0, 1], [2]]
+        assert [z.tolist() for z in pool.zones] == [[0, 2], [1]]
+        t = pool.timing()   # a worker cannot have been busy longer than the host waited for it
+        assert t["steps"] == 5 and np.all(t["worker_busy"] > 0) and np.all(t["worker_busy"] <= t["step_wall"])
     assert np.array_equal(stresses, inline_run[0])
     for k in ("stress_contact", "stress_inertial", "porosity", "coordination", "kinetic_energy"):
         assert np.array_equal(diag[k], inline_run[1][k]), k
@@ -93,7 +95,7 @@ def test_killed_worker_reported_with_its_zones_within_1s():
         pool.step(rates, dt)
         os.kill(pool.worker_pids()[1], signal.SIGKILL)
         t0 = time.monotonic()
-        with pytest.raises(WorkerError, match=r"worker 1 \(zones \[2, 3\]\) died"):
+        with pytest.raises(WorkerError, match=r"worker 1 \(zones \[1, 3\]\) died"):
             pool.step(rates, dt)
         assert time.monotonic() - t0 < 1.0
     finally:
