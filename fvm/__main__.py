@@ -54,10 +54,24 @@ def main(argv=None):
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except RuntimeError as exc:  # engine failures (dead worker, equilibrium not reached)
-        print(f"run failed: {exc}\n(results so far are in the output directory; "
-              f"`python -m fvm resume DIR` continues from the last checkpoint)", file=sys.stderr)
+        print(f"run failed: {exc}\n{_after_failure(getattr(args, 'out', None))}", file=sys.stderr)
         return 3
     return 0
+
+
+def _after_failure(out) -> str:
+    """What a failed run left in ``out`` (a run directory, or compare's parent of several)."""
+    from pathlib import Path
+
+    runs = sorted(Path(out).glob("**/config.toml"), key=lambda p: p.stat().st_mtime) if out else []
+    if not runs:
+        return "(nothing was written)"
+    d = runs[-1].parent   # the run that failed: the one started last
+    if (d / "checkpoint.pkl").is_file():
+        return f"(results so far are in {d}; `python -m fvm resume {d}` continues from its last checkpoint)"
+    if (d / "results.h5").is_file():
+        return f"(results so far are in {d}; it failed before its first checkpoint: nothing to resume)"
+    return f"({d}: failed before any results were written: nothing to resume)"
 
 
 if __name__ == "__main__":

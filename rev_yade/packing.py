@@ -198,8 +198,11 @@ def prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) 
         raise ValueError(f"packing: cannot reach void ratio e0 = {e0} (tried mu_c, e: {tried})")
     rev.load_bytes(data)
     rounds, settle_error = settle(rev, goal, cfg, log)
+    e_settled = _void_ratio(rev)
+    if log and abs(e_settled - e0) > cfg.e_tol:   # a fragile packing that collapsed while settling
+        log(f"  warning: e {e_settled:.4f} after settling, {e_settled - e0:+.4f} off e0 = {e0} (e_tol {cfg.e_tol})")
     rev.newton.damping = cfg.damping
-    rev.meta.update(mu_c=mu_c, e=_void_ratio(rev), goal=goal.tolist(), settle_rounds=rounds, settle_error=settle_error,
+    rev.meta.update(mu_c=mu_c, e=e_settled, goal=goal.tolist(), settle_rounds=rounds, settle_error=settle_error,
                     stress=rev.servo_stress().tolist(), cloud_seed=cloud_seed, prep_seconds=time.time() - t0, trials=tried)
     return rev
 

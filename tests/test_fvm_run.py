@@ -98,3 +98,16 @@ def test_resume_equals_unbroken_run(tmp_path, engine):
                 "zones/pore_pressure"):
         assert a[key].shape == b[key].shape, key
         assert np.array_equal(a[key], b[key]), key
+
+
+def test_failure_hint_names_the_run_to_resume_only_when_it_has_a_checkpoint(tmp_path):
+    from fvm.__main__ import _after_failure
+    first, second = tmp_path / "a", tmp_path / "b"
+    for d in (first, second):
+        d.mkdir()
+        (d / "config.toml").write_text("")
+        time.sleep(0.01)
+    (first / "checkpoint.pkl").write_bytes(b"")          # a finished earlier run of a compare
+    assert "nothing to resume" in _after_failure(tmp_path) and str(second) in _after_failure(tmp_path)
+    (second / "checkpoint.pkl").write_bytes(b"")
+    assert f"fvm resume {second}" in _after_failure(tmp_path)
