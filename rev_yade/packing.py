@@ -218,7 +218,11 @@ def load_or_prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, lo
     rev = prepare(cfg, goal, e0, seed, log)
     d.mkdir(parents=True, exist_ok=True)
     tmp = d / f".{key}.{os.getpid()}.tmp"
-    tmp.write_bytes(rev.to_bytes())
+    data = rev.to_bytes()
+    tmp.write_bytes(data)
     os.replace(tmp, f)
     Path(d / f"{key}.json").write_text(json.dumps(dict(config=cfg.to_dict(), meta=rev.meta), indent=1))
+    # continue from the bytes just cached, as a later load will: a live scene and its reload differ
+    # by round-off, which chaos amplifies (a cold-cache run would not repeat a warm-cache one)
+    rev.load_bytes(data, damping=cfg.damping)
     return rev, False

@@ -269,3 +269,17 @@ def test_wall_rev_follows_the_imposed_velocity_gradient():
     np.testing.assert_allclose(size / size0, (1 + np.diag(grad) * dt) ** 5, rtol=1e-9)
     shift = O.bodies[zhi].state.pos[0] - O.bodies[zlo].state.pos[0] - shift0
     assert shift == pytest.approx(expected_shift, rel=1e-9)
+
+
+def test_freshly_prepared_packing_steps_like_its_cached_copy(tmp_path):
+    """A cold-cache run must repeat a warm-cache one bit for bit: the prepared REV continues from
+    the bytes it cached (a live scene and its reload differ by round-off, which chaos amplifies)."""
+    from rev_yade.packing import load_or_prepare
+    cfg = testing.test_config(n_particles=100, e_tol=0.2, cache_dir=str(tmp_path), scale=100.0)
+    stresses = []
+    for expect_loaded in (False, True):
+        rev, loaded = load_or_prepare(cfg, testing.ISO, 0.70, 1)
+        assert loaded is expect_loaded
+        stresses.append([rev.step(np.diag([2.0, 2.0, -4.0]) * (1 + 0.1 * i), 100 * rev.meta["dt_crit"])["stress"]
+                         for i in range(10)])
+    assert np.array_equal(stresses[0], stresses[1])   # without the reload: 1e-8 relative apart
