@@ -62,6 +62,8 @@ density = 1950.0
 k0 = 0.5
 [material]
 relative_density = 0.6
+e_min = 0.557
+e_max = 0.969
 n_particles = {n}
 model = 1
 scale = {scale}
@@ -74,7 +76,7 @@ lateral = "pressure"
 """
 
 
-def dem_column_throughput(zones: int = 2, workers: int = 2, n: int = 300, scale: float = 100.0,
+def dem_column_throughput(zones: int = 10, workers: int = 2, n: int = 300, scale: float = 100.0,
                           macro: int = 40) -> dict:
     """Host-driven DEM column (zones x 1 m, saturated, K0 0.5, at rest under gravity): REV
     particle-steps/s summed over workers over `macro` host steps, vs raw YADE (`O.step` loop) on
@@ -168,9 +170,10 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--out", default="runs/bench/rev.json")
     ap.add_argument("--column", action="store_true", help="only dem_column_throughput()")
+    ap.add_argument("--zones", type=int, default=10, help="--column: zones (10: the default column's packings)")
     a = ap.parse_args()
     if a.column:
-        res = dem_column_throughput()
+        res = dem_column_throughput(zones=a.zones, macro=a.macro)
         for k, v in res.items():
             print(f"{k:30s} {v:.4g}" if isinstance(v, float) else f"{k:30s} {v}")
         out = Path(a.out if a.out != "runs/bench/rev.json" else "runs/bench/rev_column.json")
