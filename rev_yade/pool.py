@@ -2,7 +2,8 @@
 
 Zones are dealt to the workers in turn (zone z to worker z mod N): a REV's cost per DEM step grows
 with its contact count, i.e. with depth in a column, and interleaving evens that out where
-contiguous blocks would give one worker all the deep zones. `timing()` tells how busy each worker was. Backends: 'local' (one single-thread `python -m rev_yade.worker` subprocess per worker,
+contiguous blocks would give one worker all the deep zones; `timing()` tells how busy each worker
+was. Backends: 'local' (one single-thread `python -m rev_yade.worker` subprocess per worker,
 pickles over pipes), 'mpi' (rank 0 is the host, ranks 1..N-1 the workers; start the whole script
 with `mpiexec -n N`; on ranks > 0 the constructor serves requests and exits the process at close)
 and 'inline' (all REVs in this process, for tests and debugging).
