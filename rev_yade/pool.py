@@ -1,9 +1,9 @@
 """`Pool`: the REV engine behind the `fvm.material.Material` protocol.
 
-Zones are dealt to the workers in turn (zone z to worker z mod N): a REV's cost per DEM step grows
-with its contact count, i.e. with depth in a column, and interleaving evens that out where
-contiguous blocks would give one worker all the deep zones; `timing()` tells how busy each worker
-was. Backends: 'local' (one single-thread `python -m rev_yade.worker` subprocess per worker,
+Zones are dealt to the workers like cards, snake-wise (0, 1, ..., N-1, N-1, ..., 0, ...) in order
+of decreasing initial mean stress: a REV's cost per DEM step grows with its contact count, i.e.
+with its stress, and this evens the workers' loads where contiguous blocks would give one worker
+all the deep zones of a column; `timing()` tells how busy each worker was. Backends: 'local' (one single-thread `python -m rev_yade.worker` subprocess per worker,
 pickles over pipes), 'mpi' (rank 0 is the host, ranks 1..N-1 the workers; start the whole script
 with `mpiexec -n N`; on ranks > 0 the constructor serves requests and exits the process at close)
 and 'inline' (all REVs in this process, for tests and debugging).
@@ -27,6 +27,15 @@ from fvm.material import check_strain_rate
 
 from .config import RevConfig
 from .worker import DIAG_KEYS, Worker, send_frame
+
+
+def deal(cost: np.ndarray, n_workers: int) -> list[np.ndarray]:
+    """Zone indices per worker: zones by decreasing cost, dealt 0..N-1 then N-1..0 and so on."""
+    order = np.argsort(-np.asarray(cost, float), kind="stable")
+    i = np.arange(len(order))
+    pos, lap = i % n_workers, i // n_workers
+    worker = np.where(lap % 2 == 0, pos, n_workers - 1 - pos)
+    return [np.sort(order[worker == w]) for w in range(n_workers)]
 
 
 class WorkerError(RuntimeError):
@@ -255,7 +264,7 @@ class Pool:
                 raise ValueError(f"Pool.initialize: zone {z}: {err}") from None
         seeds = np.broadcast_to(np.asarray(self.cfg.seed if seed is None else seed, int), (nz,))
         self.nz = nz
-        self.zones = [np.arange(w, nz, self.n_workers) for w in range(self.n_workers)]
+        self.zones = deal(-np.trace(stress, axis1=1, axis2=2), self.n_workers)
         self._zone_seconds = np.zeros(nz)
         self._step_calls, self._step_wall = 0, 0.0
         args = [[(int(z), stress[z], float(e0[z]), int(seeds[z])) for z in self.zones[w]]

@@ -28,7 +28,7 @@ def test_two_local_workers_bit_identical_to_one_process(inline_run):
     with Pool(testing.test_config(), backend="local", n_workers=2) as pool:
         assert isinstance(pool, Material)
         stresses, diag = testing.run_scenario(pool)
-        assert [z.tolist() for z in pool.zones] == [[0, 2], [1]]
+        assert [z.tolist() for z in pool.zones] == [[0], [1, 2]]   # equal stresses: dealt 0, 1, 1
         t = pool.timing()   # a worker cannot have been busy longer than the host waited for it
         assert t["steps"] == 5 and np.all(t["worker_busy"] > 0) and np.all(t["worker_busy"] <= t["step_wall"])
     assert np.array_equal(stresses, inline_run[0])
@@ -95,7 +95,7 @@ def test_killed_worker_reported_with_its_zones_within_1s():
         pool.step(rates, dt)
         os.kill(pool.worker_pids()[1], signal.SIGKILL)
         t0 = time.monotonic()
-        with pytest.raises(WorkerError, match=r"worker 1 \(zones \[1, 3\]\) died"):
+        with pytest.raises(WorkerError, match=r"worker 1 \(zones \[1, 2\]\) died"):
             pool.step(rates, dt)
         assert time.monotonic() - t0 < 1.0
     finally:
@@ -131,3 +131,13 @@ def test_bad_inputs_raise_value_errors_naming_the_field():
         pool.initialize(np.stack([testing.ISO]), void_ratio=-1.0)
     with pytest.raises(ValueError, match="compressive"):
         pool.initialize(np.stack([-testing.ISO]), void_ratio=0.65)
+
+
+def test_deal_gives_every_zone_once_and_evens_a_depth_graded_cost():
+    from rev_yade.pool import deal
+    cost = np.linspace(60e3, 3e3, 10)       # the default column's p', bottom to top
+    zones = deal(cost, 2)
+    assert sorted(np.concatenate(zones).tolist()) == list(range(10))
+    loads = [cost[z].sum() for z in zones]
+    round_robin = [cost[0::2].sum(), cost[1::2].sum()]
+    assert abs(loads[0] - loads[1]) < 0.5 * abs(round_robin[0] - round_robin[1])
