@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 
 from fvm.engines import WithDensity, validate_density
+from fvm.measures import void_ratio
 
 from .config import RevConfig
 
@@ -64,7 +65,7 @@ def initial_void_ratio(table) -> float:
     if "void_ratio" in table:
         return float(table["void_ratio"])
     lim = {k: float(table.get(k, v)) for k, v in LIMIT_KEYS.items()}
-    return lim["e_max"] - float(table["relative_density"]) * (lim["e_max"] - lim["e_min"])
+    return float(void_ratio(float(table["relative_density"]), **lim))
 
 
 class _ConfiguredPool(WithDensity):
