@@ -16,6 +16,7 @@ from . import measures as ms
 from .motion import G_STANDARD
 from .plots import _pyplot, _save
 from .results import read, shaking_direction
+from .run import describe_timing
 
 
 def load_run(run_dir) -> dict:
@@ -25,16 +26,6 @@ def load_run(run_dir) -> dict:
     timing = Path(run_dir) / "timing.json"
     d["timing"] = json.loads(timing.read_text()) if timing.is_file() else {}
     return d
-
-
-def _wall(t: dict) -> str:
-    """'total (material m, workers busy a %/b %)' from a run's timing.json, or '' (older runs)."""
-    if "shaking_s" not in t:
-        return ""
-    if "material_s" not in t:
-        return f"{t['shaking_s']:.1f}"
-    busy = "/".join(f"{x:.0%}" for x in t["worker_share"])
-    return f"{t['shaking_s']:.1f} (material {t['material_s']:.1f}, workers busy {busy})"
 
 
 def zone_picks(n_zones: int) -> dict:
@@ -107,7 +98,7 @@ def summary(run_dirs, out_dir) -> Path:
                      f"max |{path['x_label']}| top zone": f"{np.abs(path['x'][:, -1]).max():.3f}",
                      "max r_u": f"{ru.max():.2f}",
                      "engine": json.loads(d["attrs"].get("software", "{}")).get("engine", ""),
-                     "shaking wall (s)": _wall(d["timing"])})
+                     "shaking wall": describe_timing(d["timing"])})
     axes[0].set_xlabel("p' (kPa): initial dotted, final")
     axes[1].set_xlabel(f"max |{zone_paths(runs[0])['x_label']}|")
     axes[2].set_xlabel("max excess pore pressure ratio r_u")

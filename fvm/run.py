@@ -222,9 +222,8 @@ def run(config_path, out_dir, resume: bool = False) -> Path:
     save_checkpoint(checkpoint_path, model, n_rows(results_path))
     wall = _time.perf_counter() - start
     breakdown = wall_breakdown(wall, timing0, _timing(model.material))
-    line = breakdown.pop("line")
     (out / "timing.json").write_text(json.dumps(breakdown, indent=1))
-    print(f"shaking: {model.n_steps} steps of {model.dt:.3e} s in {wall:.1f} s wall{line}", file=sys.stderr)
+    print(f"shaking: {model.n_steps} steps of {model.dt:.3e} s in {describe_timing(breakdown)} wall", file=sys.stderr)
     model.material.close()
     write_paraview(results_path, out)
     from .plots import plot_run
@@ -240,16 +239,25 @@ def _timing(material):
 def wall_breakdown(wall: float, before: dict | None, after: dict | None) -> dict:
     """Shaking wall time (s) split into the material's step calls and the rest (host: FVM, output,
     checkpoints), with each worker's busy share, from two `timing()` snapshots of the material."""
-    out = {"shaking_s": wall, "line": ""}
+    out = {"shaking_s": wall}
     if before is None or after is None:
         return out
     material = after["step_wall"] - before["step_wall"]
     busy = np.asarray(after["worker_busy"]) - np.asarray(before["worker_busy"])
     share = busy / material if material > 0 else busy * 0
     out.update(material_s=material, host_s=wall - material, worker_busy_s=busy.tolist(), worker_share=share.tolist())
-    out["line"] = (f": material {material:.1f} s (workers busy {', '.join(f'{x:.0%}' for x in share)} of it), "
-                   f"host and output {wall - material:.1f} s")
     return out
+
+
+def describe_timing(t: dict) -> str:
+    """A `wall_breakdown` (timing.json) in words: '237.4 s (material 236.6 s, workers busy 98%/90%)'."""
+    if "shaking_s" not in t:
+        return ""
+    text = f"{t['shaking_s']:.1f} s"
+    if "material_s" in t:
+        busy = "/".join(f"{x:.0%}" for x in t["worker_share"])
+        text += f" (material {t['material_s']:.1f} s, workers busy {busy})"
+    return text
 
 
 def cost_estimate(model: Model, duration: float, seconds_per_step: float) -> str:

@@ -3,8 +3,9 @@
 Zones are dealt to the workers like cards, snake-wise (0, 1, ..., N-1, N-1, ..., 0, ...) in order
 of decreasing initial mean stress: a REV's cost per DEM step grows with its contact count, i.e.
 with its stress, and this evens the workers' loads where contiguous blocks would give one worker
-all the deep zones of a column; `timing()` tells how busy each worker was. Backends: 'local' (one single-thread `python -m rev_yade.worker` subprocess per worker,
-pickles over pipes), 'mpi' (rank 0 is the host, ranks 1..N-1 the workers; start the whole script
+all the deep zones of a column; `timing()` tells how busy each worker was.
+Backends: 'local' (one single-thread `python -m rev_yade.worker` subprocess per worker, pickles
+over pipes), 'mpi' (rank 0 is the host, ranks 1..N-1 the workers; start the whole script
 with `mpiexec -n N`; on ranks > 0 the constructor serves requests and exits the process at close)
 and 'inline' (all REVs in this process, for tests and debugging).
 

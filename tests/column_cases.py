@@ -1,8 +1,16 @@
 """The seismic column built through the config path for any engine (shared by column tests)."""
+import tomllib
+
 import numpy as np
 
+from conftest import REPO
 from fvm import config, run
 from fvm.boundary import PrescribedVelocity
+
+# the embedded default DEM column's [material] table as TOML lines: the tests' REVs are its REVs
+# (same packings through the cache, `make run` and the tests share them)
+DEM_MATERIAL = "\n".join(f"{k} = {v!r}" for k, v in
+                          tomllib.loads((REPO / "configs/column_default_dem.toml").read_text())["material"].items())
 
 BASE = """
 [run]

@@ -6,13 +6,11 @@ packing cache with `make run`)."""
 import numpy as np
 import pytest
 
-from column_cases import column_config, equilibrated_column, p_wave_arrival
+from column_cases import DEM_MATERIAL, column_config, equilibrated_column, p_wave_arrival
 
-DEM = ("relative_density = 0.6\ne_min = 0.557\ne_max = 0.969\nn_particles = 300\nmodel = 1\nscale = 100.0\n"
-       "damping = 0.6\nworkers = 2")
 # 300-sphere REVs never reach the default 1e-5 unbalanced-force ratio (stress granularity ~3e-3)
 DEM_EQUILIBRIUM = "[equilibrium]\nratio = 1e-2\nmax_steps = 400"
-ENGINES = {"p2psand": ("relative_density = 0.6", ""), "rev_yade": (DEM, DEM_EQUILIBRIUM)}
+ENGINES = {"p2psand": ("relative_density = 0.6", ""), "rev_yade": (DEM_MATERIAL, DEM_EQUILIBRIUM)}
 Z_AXIS = np.diag([0.0, 0.0, 1.0])  # oedometric probe: eps_zz only
 
 

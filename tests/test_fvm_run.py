@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 
+from column_cases import DEM_MATERIAL
 from conftest import DATA, REPO
 from fvm import results, run
 
@@ -38,8 +39,7 @@ frequency = 5.0
 
 
 MATERIALS = {"elastic": "shear_modulus = 30e6\npoisson = 0.3", "p2psand": "relative_density = 0.6",
-             "rev_yade": "relative_density = 0.6\ne_min = 0.557\ne_max = 0.969\nn_particles = 300\nmodel = 1\n"
-                         "scale = 100.0\nworkers = 2"}
+             "rev_yade": DEM_MATERIAL}
 # the DEM run uses the embedded default's packings (same zone stresses) and a short window
 EXTRA = {"rev_yade": "[soil]\ndensity = 1950.0\nk0 = 0.5\n[equilibrium]\nratio = 1e-2\nmax_steps = 400"}
 RESUME = {"elastic": (3.0, 300), "p2psand": (3.0, 300), "rev_yade": (0.03, 6)}  # duration (s), rows before kill
