@@ -13,7 +13,9 @@ from pathlib import Path
 
 from . import psd
 
-CACHE_VERSION = 10  # bump when preparation changes what a packing is
+# bump when preparation changes what a packing is (per boundary kind: 11 = wall servo gauged on the
+# wall contacts, periodic packings unchanged)
+CACHE_VERSION = {"periodic": 10, "walls": 11}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,7 +72,7 @@ class RevConfig:
     def packing_key(self, stress_diag, e0: float, seed: int) -> str:
         """Hash of everything that defines a prepared packing (not damping: applied at load)."""
         d, p = self.psd()
-        fields = dict(v=CACHE_VERSION, n=self.n_particles, d=[float(x) for x in d], p=[float(x) for x in p],
+        fields = dict(v=CACHE_VERSION[self.boundary], n=self.n_particles, d=[float(x) for x in d], p=[float(x) for x in p],
                       rho=self.density, E=self.e_mod, knks=self.kn_ks, mu=self.mu, mur=self.mu_r,
                       b=self.boundary, seed=int(seed), e0=round(float(e0), 6),
                       s=[round(float(x), 3) for x in stress_diag], etol=self.e_tol, stol=self.stress_tol,

@@ -344,6 +344,14 @@ class Rev:
                 break
             if steps >= k_next:
                 kk, gg = self.affine_moduli()
+                # walls: the stress read at a wall answers its own move at once through the wall
+                # layer's contacts, stiffer than the affine bulk (3.5x at N 300, 5x at N 1000):
+                # gauged on the affine moduli the loop gain exceeds 2 at N 1000 (two-check cycle)
+                affine = 3 * kk if mean_only else kk + 4 * gg / 3
+                stiff = np.ones(3) if self.periodic or affine <= 0 else np.maximum(1.0, self.wall_moduli() / affine)
+                if mean_only:
+                    stiff[:] = stiff.max()
+                stiff = np.sqrt(np.outer(stiff, stiff))   # the boost may still reach b_max x affine
                 k_next = steps + 20 * check_every
             # adaptive factor: the affine moduli overrate a packing near jamming (non-affine,
             # few contacts) by orders of magnitude; grow while the error shrinks slowly, halve on overshoot
@@ -354,7 +362,7 @@ class Rev:
                 flip = err * prev < 0
                 n_slow = np.where(~flip & (np.abs(err) > 0.7 * np.abs(prev)), n_slow + 1, 0)
                 boost = np.where(flip, np.maximum(1.0, 0.5 * boost),
-                                 np.where(n_slow >= 3, np.minimum(b_max, 1.3 * boost), boost))
+                                 np.where(n_slow >= 3, np.minimum(b_max * stiff, 1.3 * boost), boost))
             prev = err
             iso = eye * np.trace(err) / 3
             dev = (err - iso) * mask
@@ -362,7 +370,8 @@ class Rev:
             r_iso = iso / (3 * kk * h) if kk > 0 else np.sign(iso) * r_gas
             r_dev = dev / (2 * gg * h) if gg > 0 else np.sign(dev) * r_gas
             rmax = r_gas if abs(np.trace(s)) < 0.6 * p else r_qs
-            self.set_velocity_gradient(np.clip(-gain * boost * (r_iso + r_dev), -rmax, rmax) * mask)
+            rate = -gain * boost * (r_iso + r_dev) / stiff
+            self.set_velocity_gradient(np.clip(rate, -rmax, rmax) * mask)
             self.run_steps(check_every)
             steps += check_every
         self.set_velocity_gradient(np.zeros((3, 3)))
@@ -438,6 +447,17 @@ class Rev:
             after.append(self.measure()["stress"])
         self.load_bytes(data)
         return (after[0] - after[1]) / ((amplitudes[0] - amplitudes[1]) * strain)
+
+    def wall_moduli(self) -> np.ndarray:
+        """Per axis k, the stress change at the walls per unit strain eps_kk (Pa) while the
+        packing behind them stays put: mean over the two walls of sum(kn) L_k / (2 A_k)."""
+        O = _y().O
+        _, vol, h = self.centre_volume()
+        out = np.zeros(3)
+        for k in range(3):
+            kn = sum(i.phys.kn for w in self.wall_ids[2 * k:2 * k + 2] for i in O.bodies[w].intrs() if i.isReal)
+            out[k] = 0.5 * kn * h[k, k] ** 2 / (2 * vol)
+        return out
 
     def affine_moduli(self) -> tuple[float, float]:
         """Voigt (affine) bulk and shear moduli (Pa) from contact stiffnesses and branch lengths:

@@ -167,25 +167,26 @@ def test_inertial_term_share_of_q_grows_with_inertial_number():
     assert share_hi > share_lo
 
 
-def _critical_state_q(boundary):
-    """Drained triaxial compression at p' 100 kPa, I ~ 3e-3, to 30 %: mean q over eps_a > 20 % (Pa)."""
-    r = testing.drained_triaxial(boundary, testing.WALL_E0, max_strain=0.30, increment=4e-4)
+def _critical_state_q(boundary, seed):
+    """Drained triaxial compression of a 1000-sphere REV (e0 0.80, p' 100 kPa, I ~ 3e-3) to 40 %:
+    (mean q over eps_a 20-40 %, peak q) in Pa."""
+    r = testing.drained_triaxial(boundary, testing.WALL_E0, max_strain=0.40, increment=4e-4,
+                                 n_particles=1000, seed=seed)
     return float(np.mean(r.q[r.eps_a > 0.2])), float(r.q.max())
 
 
-@pytest.mark.slow  # ~90 s, plus a wall packing on a cold cache
-@pytest.mark.xfail(reason="300-sphere critical state scatters between packing sets: periodic vs wall q "
-                          "232 vs 240 kPa (3.3 %) with cache-v8 packings, 207.5 vs 247.8 kPa (19 %) with v9",
-                   strict=False)
+@pytest.mark.slow  # ~25 min on one core, plus six 1000-sphere packings (1-3 min each) on a cold cache
 def test_periodic_and_wall_revs_agree_at_critical_state():
-    """Same packing specification (N 300, e0 0.80, 100 kPa, seed), slow drained compression: q at
-    critical state within 5 %. (Their peaks differ: 300 spheres between flat walls leave loose wall
-    layers, so the interior is denser than the periodic REV at the same global e; measured peaks
-    315 vs 426 kPa.)"""
-    q_per, peak_per = _critical_state_q("periodic")
-    q_wall, peak_wall = _critical_state_q("walls")
+    """Same packing specification (N 1000, e0 0.80, 100 kPa, seeds 1-3), slow drained compression:
+    the seeds' mean q at critical state within 5 %. (A single 1000-sphere REV still swings by
+    +-10 % over 5 % windows of eps_a, hence three seeds and the 20-40 % mean. At 300 spheres
+    packing pairs differed by 3-19 %. The peaks differ: flat walls leave loose wall layers, so the
+    interior is denser than the periodic REV at the same global e.)"""
+    per = [_critical_state_q("periodic", seed) for seed in (1, 2, 3)]
+    wall = [_critical_state_q("walls", seed) for seed in (1, 2, 3)]
+    q_per, q_wall = np.mean([q for q, _ in per]), np.mean([q for q, _ in wall])
     assert abs(q_wall - q_per) <= 0.05 * q_per
-    assert peak_wall > peak_per                    # the denser interior shows in the peak
+    assert all(w[1] > p[1] for w, p in zip(wall, per))   # the denser interior shows in the peak
 
 
 def test_subcycling_keeps_dem_time_equal_to_macro_time():
@@ -269,6 +270,34 @@ def test_wall_rev_follows_the_imposed_velocity_gradient():
     np.testing.assert_allclose(size / size0, (1 + np.diag(grad) * dt) ** 5, rtol=1e-9)
     shift = O.bodies[zhi].state.pos[0] - O.bodies[zlo].state.pos[0] - shift0
     assert shift == pytest.approx(expected_shift, rel=1e-9)
+
+
+def test_wall_moduli_give_the_walls_immediate_stress_response():
+    """The wall servo gauges its steps on Rev.wall_moduli: the stress read at the walls per unit
+    strain while the packing behind them has had no time to move (one DEM step), which is far
+    stiffer than the affine bulk (the servo locked into a two-check limit cycle on the latter at
+    N 1000). Measured: a strain increment eps_kk of the box, against a zero-rate run from the same state."""
+    rev, _ = testing.packing("walls", testing.ISO, e0=testing.WALL_E0)
+    data = rev.to_bytes()
+    dt = rev.meta["dt_crit"]
+    eps = 1e-6
+    moduli = rev.wall_moduli()
+    k_aff, g_aff = rev.affine_moduli()
+    for k in range(3):
+        after = []
+        for rate in (eps / dt, 0.0):
+            rev.load_bytes(data)
+            _y().O.dt = dt
+            grad = np.zeros((3, 3))
+            grad[k, k] = -rate
+            rev.set_velocity_gradient(grad)
+            rev.run_steps(1)                 # the walls move ...
+            rev.set_velocity_gradient(np.zeros((3, 3)))
+            rev.run_steps(1)                 # ... and their contacts answer
+            after.append(rev.servo_stress()[k, k])
+        assert -(after[0] - after[1]) / eps == pytest.approx(moduli[k], rel=0.05)
+        assert moduli[k] > 2 * (k_aff + 4 * g_aff / 3)   # 3.3-3.6x here
+    rev.load_bytes(data)
 
 
 def test_freshly_prepared_packing_steps_like_its_cached_copy(tmp_path):
