@@ -1,0 +1,82 @@
+"""Undrained cyclic triaxial tests on a YADE REV: the two cases of P2PSand's acceptance (issue 3),
+p'0 = 60 kPa isotropic, isochoric, q = +- 2 CSR p'0, stopped at double-amplitude eps_a 9 %.
+
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/rev_cyclic.py [--n 300 --model 1 --scale 10]
+        [--case cyclic_Dr0.66_CSR0.147] [--out runs/rev_cyclic]
+    ... --n 7000 --model 2          # the paper's REV (hours per case on one core)
+
+Relative density -> e0 with the REVs' own void-ratio limits (`--e-min/--e-max`, default those of
+configs/column_default_dem.toml). The macro step is sized so that the largest strain step the
+servo may ask for (strain_cap) runs at inertial number --inertial-number at p'0. Writes per case
+<out>/<case>.h5 (fvm.element_test columns), <out>/<case>.png and <out>/summary.json (events:
+cycles to p' < 5 % p'0 and to DA 1/2/5/9 %), after every case.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+from fvm import measures as ms
+from fvm.element_test import ElementTest, run, write_hdf5
+from p2psand.acceptance import CYCLIC
+from rev_yade import Pool
+from rev_yade.config import RevConfig
+
+P0 = 60e3
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=300)
+    ap.add_argument("--model", type=int, default=1)
+    ap.add_argument("--scale", type=float, default=10.0)
+    ap.add_argument("--e-min", type=float, default=0.557)
+    ap.add_argument("--e-max", type=float, default=0.969)
+    ap.add_argument("--case", action="append", choices=sorted(CYCLIC), help="default: both")
+    ap.add_argument("--csr", type=float, help="override the cases' CSR (the key then names it)")
+    ap.add_argument("--inertial-number", type=float, default=1e-3)
+    ap.add_argument("--stress-increment", type=float, default=2e-3, help="|dq| per step / p'0")
+    ap.add_argument("--strain-cap", type=float, default=5e-5)
+    ap.add_argument("--max-cycles", type=float, default=80)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--out", default="runs/rev_cyclic")
+    a = ap.parse_args(argv)
+    sys.path.insert(0, str(pathlib.Path(__file__).parent))
+    from plot_element import plot
+
+    cfg = RevConfig(n_particles=a.n, model=a.model, scale=a.scale, seed=a.seed)
+    rate = a.inertial_number * math.sqrt(P0 / cfg.density) / cfg.d50   # 1/s at strain_cap per step
+    out = pathlib.Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    summary_path = out / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    for name in a.case or sorted(CYCLIC):
+        dr, csr = CYCLIC[name]
+        if a.csr:
+            csr, name = a.csr, f"{name.split('_CSR')[0]}_CSR{a.csr:g}"
+        e0 = float(ms.void_ratio(dr, a.e_min, a.e_max))
+        spec = ElementTest(kind="cyclic_triaxial", drainage="isochoric", p0=P0, csr=csr, target_da=0.09,
+                           max_cycles=a.max_cycles, stress_increment=a.stress_increment,
+                           strain_cap=a.strain_cap, dt=a.strain_cap / rate, zone_data=dict(void_ratio=e0))
+        t0 = time.time()
+        with Pool(cfg, backend="inline", n_workers=1) as pool:
+            r = run(pool, spec, engine="rev_yade")
+        summary[name] = dict(n=a.n, model=a.model, scale=a.scale, relative_density=dr, e0=e0, csr=csr,
+                             events=r.events, p_min_over_p0=float(r.p.min() / P0), servo_error=r.servo_error,
+                             steps=len(r.q) - 1, dt=spec.dt, wall_s=time.time() - t0)
+        print(name, json.dumps(summary[name]), flush=True)
+        write_hdf5(r, out / f"{name}.h5")
+        plot([out / f"{name}.h5"], out / f"{name}.png",
+             f"REV ({a.n} spheres, model {a.model}) undrained cyclic triaxial, Dr {dr} (e0 {e0:.3f}), CSR {csr}")
+        summary_path.write_text(json.dumps(summary, indent=2))
+    print("wrote", summary_path)
+
+
+if __name__ == "__main__":
+    main()
