@@ -451,6 +451,7 @@ class Rev:
     def wall_moduli(self) -> np.ndarray:
         """Per axis k, the stress change at the walls per unit strain eps_kk (Pa) while the
         packing behind them stays put: mean over the two walls of sum(kn) L_k / (2 A_k)."""
+        self.activate()
         O = _y().O
         _, vol, h = self.centre_volume()
         out = np.zeros(3)
