@@ -1,4 +1,5 @@
-"""Plot element-test curves (q-eps_a, eps_v-eps_a, q-p') from CSV/HDF5 files of fvm.element_test.
+"""Plot element-test curves (q-eps_a, eps_v-eps_a or, cyclic, eps_a-N, q-p') from CSV/HDF5 files of
+fvm.element_test.
 
     .venv/bin/python scripts/plot_element.py runs/element/a.h5 [b.csv ...] --out fig.png [--title T]
 
@@ -23,11 +24,18 @@ def plot(paths, out, title=""):
         cols, meta = read_columns(path)
         label = f"{meta.get('engine', '')} {pathlib.Path(path).stem}".strip()
         ea, ev, q, p = 100 * cols["eps_a"], 100 * cols["eps_v"], cols["q"] / 1e3, cols["p"] / 1e3
+        cyclic = cols["cycle"].max() > 0
         ax[0].plot(ea, q, lw=0.8, label=label)
-        ax[1].plot(ea, ev, lw=0.8)
+        if cyclic:   # eps_a against the number of cycles, the usual view of a cyclic test
+            ax[1].plot(cols["cycle"], ea, lw=0.8)
+        else:
+            ax[1].plot(ea, ev, lw=0.8)
         ax[2].plot(p, q, lw=0.8)
     ax[0].set(xlabel="axial strain eps_a (%)", ylabel="q (kPa)")
-    ax[1].set(xlabel="axial strain eps_a (%)", ylabel="volumetric strain eps_v (%, contraction +)")
+    if cyclic:
+        ax[1].set(xlabel="cycles N", ylabel="axial strain eps_a (%)")
+    else:
+        ax[1].set(xlabel="axial strain eps_a (%)", ylabel="volumetric strain eps_v (%, contraction +)")
     ax[2].set(xlabel="p' (kPa)", ylabel="q (kPa)")
     for a in ax:
         a.grid(alpha=0.3)
