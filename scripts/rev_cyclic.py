@@ -8,12 +8,14 @@ p'0 = 60 kPa isotropic, isochoric, q = +- 2 CSR p'0, stopped at double-amplitude
 Relative density -> e0 with the REVs' own void-ratio limits (`--e-min/--e-max`, default those of
 configs/column_default_dem.toml). The macro step is sized so that the largest strain step the
 servo may ask for (strain_cap) runs at inertial number --inertial-number at p'0. Writes per case
-<out>/<case>.h5 (fvm.element_test columns), <out>/<case>.png and <out>/summary.json (events:
-cycles to p' < 5 % p'0 and to DA 1/2/5/9 %), after every case.
+<out>/<case>.h5 (fvm.element_test columns), the same test on P2PSand at the same Dr
+(<out>/<case>_p2psand.h5), both in <out>/<case>.png, and <out>/summary.json (events: cycles to
+p' < 5 % p'0 and to DA 1/2/5/9 %, for both engines), after every case.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import pathlib
@@ -24,6 +26,7 @@ import numpy as np
 
 from fvm import measures as ms
 from fvm.element_test import ElementTest, run, write_hdf5
+from p2psand import P2PSand
 from p2psand.acceptance import CYCLIC
 from rev_yade import Pool
 from rev_yade.config import RevConfig
@@ -72,8 +75,13 @@ def main(argv=None):
                              steps=len(r.q) - 1, dt=spec.dt, wall_s=time.time() - t0)
         print(name, json.dumps(summary[name]), flush=True)
         write_hdf5(r, out / f"{name}.h5")
-        plot([out / f"{name}.h5"], out / f"{name}.png",
-             f"REV ({a.n} spheres, model {a.model}) undrained cyclic triaxial, Dr {dr} (e0 {e0:.3f}), CSR {csr}")
+        # P2PSand side by side: the same test at the same Dr (its own Toyoura e limits), seconds
+        r_p2p = run(P2PSand(), dataclasses.replace(spec, zone_data=dict(relative_density=dr)), engine="p2psand")
+        summary[name]["p2psand_events"] = r_p2p.events
+        write_hdf5(r_p2p, out / f"{name}_p2psand.h5")
+        plot([out / f"{name}.h5", out / f"{name}_p2psand.h5"], out / f"{name}.png",
+             f"Undrained cyclic triaxial, Dr {dr}, CSR {csr}, p'0 60 kPa: REV ({a.n} spheres, model {a.model}, "
+             f"e0 {e0:.3f}) and P2PSand")
         summary_path.write_text(json.dumps(summary, indent=2))
     print("wrote", summary_path)
 
