@@ -21,8 +21,7 @@ import math
 import pathlib
 import sys
 import time
-
-import numpy as np
+import tomllib
 
 from fvm import measures as ms
 from fvm.element_test import ElementTest, run, write_hdf5
@@ -32,6 +31,7 @@ from rev_yade import Pool
 from rev_yade.config import RevConfig
 
 P0 = 60e3
+DEFAULT_DEM = tomllib.loads((pathlib.Path(__file__).parents[1] / "configs/column_default_dem.toml").read_text())["material"]
 
 
 def main(argv=None):
@@ -39,8 +39,8 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=300)
     ap.add_argument("--model", type=int, default=1)
     ap.add_argument("--scale", type=float, default=10.0)
-    ap.add_argument("--e-min", type=float, default=0.557)
-    ap.add_argument("--e-max", type=float, default=0.969)
+    ap.add_argument("--e-min", type=float, default=DEFAULT_DEM["e_min"])
+    ap.add_argument("--e-max", type=float, default=DEFAULT_DEM["e_max"])
     ap.add_argument("--case", action="append", choices=sorted(CYCLIC), help="default: both")
     ap.add_argument("--csr", type=float, help="override the cases' CSR (the key then names it)")
     ap.add_argument("--inertial-number", type=float, default=1e-3)
