@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +52,7 @@ def engine(cfg, n_workers, nz, n_macro, nsub, grad):
     return cfg.n_particles * nz * nsub_used * n_macro / wall
 
 
+DEFAULT_DEM = tomllib.loads((Path(__file__).parents[1] / "configs/column_default_dem.toml").read_text())["material"]
 COLUMN_TOML = """
 [run]
 engine = "rev_yade"
@@ -61,13 +63,7 @@ zones = {zones}
 density = 1950.0
 k0 = 0.5
 [material]
-relative_density = 0.6
-e_min = 0.557
-e_max = 0.969
-n_particles = {n}
-model = 1
-scale = {scale}
-workers = {workers}
+{material}
 [water]
 table = {zones}.0
 biot_modulus = 2e9
@@ -88,7 +84,9 @@ def dem_column_throughput(zones: int = 10, workers: int = 2, n: int = 300, scale
 
     with tempfile.TemporaryDirectory() as d:
         f = Path(d) / "col.toml"
-        f.write_text(COLUMN_TOML.format(zones=zones, n=n, scale=scale, workers=workers))
+        # the default DEM column's REVs (its [material] table), resized as asked
+        material = {**DEFAULT_DEM, "n_particles": n, "scale": scale, "workers": workers}
+        f.write_text(COLUMN_TOML.format(zones=zones, material="\n".join(f"{k} = {v!r}" for k, v in material.items())))
         c = fcfg.load(str(f))
         m = run.build_model(c)
     pool = m.material.model
