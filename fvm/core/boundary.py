@@ -113,13 +113,16 @@ class Pressure:
 
 @dataclass
 class Tied:
-    """Nodes of each group move together (equal displacement), e.g. the levels of a 1-D column."""
+    """Nodes of each group move together along ``axes`` (equal displacement components), e.g. the
+    levels of a 1-D column (all axes), or a rigid frictionless platen (its normal axis only)."""
     groups: list
+    axes: tuple = ("x", "y", "z")
 
     def apply(self, model):
+        axes = [axis_index(a) for a in self.axes]
         for g in self.groups:
             g = np.asarray(g)
-            model.tie[g] = model.tie[g[0]]
+            model.tie[np.ix_(g, axes)] = model.tie[g[0], axes]
 
 
 @dataclass

@@ -198,10 +198,10 @@ def advance(v, F_internal, F_external, node_mass, mass, gravity, dashpot, fixed,
         group = np.zeros((nn, 3))
         for n in range(nn):
             for d in range(3):
-                group[tie[n], d] += F[n, d]
+                group[tie[n, d], d] += F[n, d]
         for n in range(nn):
             for d in range(3):
-                F[n, d] = group[tie[n], d]
+                F[n, d] = group[tie[n, d], d]
     out = np.empty_like(v)
     for n in range(nn):
         for d in range(3):
@@ -244,15 +244,15 @@ def tet_heights(x, tets):
 
 @jit
 def tied_sum(values, tie, n):
-    """Sum rows of values[nn,3] over tie groups and broadcast back (tie[nn] = group representative)."""
+    """Sum values[nn,3] over tie groups and broadcast back (tie[nn,3]: each DOF's group representative)."""
     acc = np.zeros((n, 3))
     for i in range(values.shape[0]):
         for d in range(3):
-            acc[tie[i], d] += values[i, d]
+            acc[tie[i, d], d] += values[i, d]
     out = np.empty_like(values)
     for i in range(values.shape[0]):
         for d in range(3):
-            out[i, d] = acc[tie[i], d]
+            out[i, d] = acc[tie[i, d], d]
     return out
 
 

@@ -48,7 +48,7 @@ class Model:
         self.external_force = np.zeros((nn, 3))
         self.dashpot = np.zeros((nn, 3))
         self.force_conditions: list = []      # add_force(external, time) at the start of each step
-        self.tie = np.arange(nn)
+        self.tie = np.repeat(np.arange(nn)[:, None], 3, axis=1)   # [nn,3]: each DOF's tie-group representative
         self._has_ties = False
         # zone state
         self.effective_stress = np.zeros((nz, 3, 3))
@@ -73,7 +73,7 @@ class Model:
     def add(self, *conditions):
         for c in conditions:
             c.apply(self)
-        self._has_ties = bool(np.any(self.tie != np.arange(len(self.tie))))
+        self._has_ties = bool(np.any(self.tie != np.arange(len(self.tie))[:, None]))
         if self._has_ties:  # tied groups move as one: summed mass and dashpots, fixed in time
             self._tied_mass = kernels.tied_sum(np.repeat(self.mass[:, None], 3, 1), self.tie, len(self.tie))
             self._tied_dashpot = kernels.tied_sum(self.dashpot, self.tie, len(self.tie))

@@ -5,9 +5,11 @@
   Terzaghi's series; the errors at T_v = 0.05, 0.2, 0.5, 1 printed;
 - docs/figures/flow_opensees_peer.png: the saturated elastic column shaken vertically by the
   paper's record (strongest 5 s, 0.8 g) at k = 1e-4 and 1e-2 m/s, host against OpenSees u-p:
-  surface acceleration and mid-depth excess pore pressure, NRMSE printed.
+  surface acceleration and mid-depth excess pore pressure, NRMSE printed;
+- docs/figures/flow_mandel.png: Mandel's problem (quarter strip, 20 x 5 zones), pore-pressure
+  profiles and the core's pressure against T against the analytic solution, errors printed.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/flow_verification.py [--out docs/figures]
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/flow_verification.py [--out docs/figures] [--only mandel]
 """
 from __future__ import annotations
 
@@ -19,6 +21,7 @@ import numpy as np
 from fvm.io.data import root
 from fvm.io.plots import pyplot, save_figure
 from fvm.lab.consolidation import consolidate
+from fvm.lab.mandel import mandel
 from peers import opensees_up as up
 
 REPO = Path(__file__).resolve().parents[2]
@@ -77,15 +80,55 @@ def peer_figure(out: Path, plt):
     return save_figure(fig, out / "flow_opensees_peer.png", plt)
 
 
+def mandel_figure(out: Path, plt):
+    profiles = (0.01, 0.05, 0.1, 0.5, 1.0)
+    tv = np.array(sorted(set(profiles) | {0.002, 0.005, 0.02, 0.2, 0.3, 0.7, 1.5}))
+    run = mandel(times=tv)
+    s, x = run["solution"], run["x"]
+    err = np.abs(run["pore_pressure"] - run["exact_pore_pressure"]).max(axis=1) / s.p0
+    strain_err = run["platen_strain"] / run["exact_platen_strain"] - 1
+    for t, e, es in zip(run["time_factor"], err, strain_err):
+        print(f"Mandel T {t:.3g}: max |p - exact| / p0 {100 * e:.2f} %, platen strain {100 * es:+.2f} %")
+    print(f"Mandel undrained: p / p0 {run['p_undrained'].min() / s.p0:.6f}-{run['p_undrained'].max() / s.p0:.6f}, "
+          f"nu {s.nu:.3f}, nu_u {s.nu_u:.3f}, B {s.skempton:.3f}, dt / diffusion limit {run['ratio']:.3g}")
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.5))
+    xs = np.linspace(0, s.a, 200)
+    order = np.argsort(x)
+    for k, t in enumerate(profiles):
+        i = int(np.argmin(np.abs(run["time_factor"] - t)))
+        line, = ax.plot(xs, s.pore_pressure(xs, [run["time_factor"][i] * s.a ** 2 / s.c])[0] / s.p0, "-", lw=1.2,
+                        label=f"T = {t:g}")
+        ax.plot(x[order][::5], run["pore_pressure"][i, order][::5] / s.p0, "o", mfc="none", color=line.get_color())
+    ax.set_xlabel("x / a (0: the core, 1: the drained side)")
+    ax.set_ylabel("p / p0 (p0: undrained)")
+    ax.set_title("profiles: lines analytic, circles host", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    tt = np.logspace(-3, 0.3, 300)
+    core = np.argmin(x)
+    bx.semilogx(tt, s.pore_pressure([x[core]], tt * s.a ** 2 / s.c)[:, 0] / s.p0, "k-", label="analytic")
+    bx.semilogx(run["time_factor"], run["pore_pressure"][:, core] / s.p0, "C3o", mfc="none", label="host")
+    bx.axhline(1.0, color="0.6", lw=0.8)
+    bx.set_xlabel("T = c t / a^2")
+    bx.set_ylabel("core pore pressure / p0")
+    bx.set_title("the Mandel-Cryer rise above the undrained pressure", fontsize=9)
+    bx.legend(fontsize=8)
+    bx.grid(alpha=0.3)
+    return save_figure(fig, out / "flow_mandel.png", plt)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(REPO / "docs" / "figures"))
+    ap.add_argument("--only", choices=("terzaghi", "peer", "mandel"), help="one figure only")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     plt = pyplot()
-    for path in (terzaghi_figure(out, plt), peer_figure(out, plt)):
-        print(path)
+    figures = dict(terzaghi=terzaghi_figure, peer=peer_figure, mandel=mandel_figure)
+    for name, figure in figures.items():
+        if args.only in (None, name):
+            print(figure(out, plt))
 
 
 if __name__ == "__main__":
