@@ -133,9 +133,12 @@ def _spread(values) -> str:
 
 
 def _cyclic(rows, cap) -> str:
-    """Cycles to p' < 5 % p'0 per seed ('>cap' if not reached) and their spread when all reached."""
+    """Cycles to p' < 5 % p'0 per seed ('>N' if not reached in the N cycles the job ran, ``cap`` for
+    jobs that do not record it; with p' min / p'0) and their spread when all reached."""
     counts = [r["events"].get("N_liquefaction") for r in rows]
-    shown = ", ".join(f"{c:.2f}" if c is not None else f">{cap:g}" for c in counts)
+    shown = ", ".join(f"{c:.2f}" if c is not None else
+                      f">{round(r.get('cycles_run', cap)):g} (p' min {r['p_min_over_p0']:.2f})"
+                      for c, r in zip(counts, rows))
     if len(counts) > 1 and all(c is not None for c in counts):
         v = np.array(counts)
         shown += f" (mean {v.mean():.3g}, {np.abs(v / v.mean() - 1).max():+.0%} at most)"
