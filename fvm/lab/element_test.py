@@ -181,8 +181,10 @@ class ElementResult:
         return out
 
 
-def run(material, spec: ElementTest, engine: str = "") -> ElementResult:
-    """Run ``spec`` on a Material (only the protocol is used). Returns an ElementResult."""
+def run(material, spec: ElementTest, engine: str = "", progress=None) -> ElementResult:
+    """Run ``spec`` on a Material (only the protocol is used). Returns an ElementResult.
+    ``progress(done, extra)``, if given, is called after every step of a cyclic test with the
+    cycles done and a text giving p'/p'0 (e.g. `fvm.app.progress.Progress` over ``max_cycles``)."""
     sig0 = spec.initial_stress()
     material.initialize(sig0.copy(), **spec.zone_data)
     ctl = control(spec)
@@ -352,6 +354,8 @@ def run(material, spec: ElementTest, engine: str = "") -> ElementResult:
                     events[key] = phase
             if "N_SA_0.09" not in events and abs(e_a) >= 0.09:
                 events["N_SA_0.09"] = phase
+            if progress is not None:
+                progress(phase, f"p'/p'0 {pn / p0:.3f}, double amplitude {da:.2%}")
             if da >= spec.target_da or phase >= spec.max_cycles:
                 break
         elif spec.kind not in ("hold", "creep"):

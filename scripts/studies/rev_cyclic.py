@@ -22,6 +22,7 @@ import pathlib
 import sys
 import time
 
+from fvm.app.progress import Progress
 from fvm.material import measures as ms
 from fvm.lab.element_test import ElementTest, run, write_hdf5
 from p2psand import P2PSand
@@ -74,7 +75,8 @@ def main(argv=None):
                            strain_cap=a.strain_cap, dt=a.strain_cap / rate, zone_data=dict(void_ratio=e0))
         t0 = time.time()
         with Pool(cfg, backend="inline", n_workers=1) as pool:
-            r = run(pool, spec, engine="rev_yade")
+            r = run(pool, spec, engine="rev_yade",
+                    progress=Progress(f"{name} N {a.n} seed {a.seed}", a.max_cycles, unit="cycles", every=60.0))
         summary[name] = dict(n=a.n, model=a.model, scale=a.scale, damping=a.damping, boundary=a.boundary,
                              compaction_rolling=a.compaction_rolling, relative_density=dr, e0=e0, csr=csr,
                              events=r.events, p_min_over_p0=float(r.p.min() / P0), servo_error=r.servo_error,
