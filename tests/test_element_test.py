@@ -1,4 +1,6 @@
 """The element-test driver against linear elasticity (analytic answers) and its file writers."""
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -190,6 +192,22 @@ def test_cyclic_servo_does_not_ring_when_the_response_lags_its_strain():
     assert r.cycle[-1] >= 3 and np.abs(r.q).max() > 0.99 * amp
     assert r.overshoot < 0.05
     assert r.servo_error < 0.1 * amp / 60e3
+
+
+def test_the_lag_servo_inverts_a_lagged_response():
+    """The lag servo fits ds = 2 G0 de + 2 G1 de_prev and subtracts the response still to come: on
+    the same lagging material its q follows the target seven times closer than the plain servo
+    (measured 0.007 against 0.048 amp), with no step-to-step jitter (RMS second difference of q
+    0.0055 amp against 0.041)."""
+    amp = 2 * 0.163 * 60e3
+    spec = ElementTest(kind="cyclic_triaxial", drainage="isochoric", p0=60e3, csr=0.163, max_cycles=3, strain_cap=5e-5)
+    jitter = {}
+    for lag in (False, True):
+        r = run(Lags(), dataclasses.replace(spec, lag_servo=lag))
+        assert r.cycle[-1] >= 3 and np.abs(r.q).max() > 0.99 * amp and r.overshoot < 0.05
+        jitter[lag] = (r.servo_error * 60e3 / amp, float(np.sqrt(np.mean((np.diff(r.q, 2) / amp) ** 2))))
+    assert jitter[True][0] < 0.015 and jitter[True][1] < 0.01, jitter
+    assert jitter[True][0] < 0.3 * jitter[False][0] and jitter[True][1] < 0.3 * jitter[False][1], jitter
 
 
 @pytest.mark.parametrize("kind, drainage", [("hold", "isochoric"), ("hold", "biot"), ("creep", "biot"),

@@ -34,6 +34,8 @@ DRAINAGE = ("drained", "isochoric", "biot")
 OVERSHOOT = 0.04   # cyclic: largest q beyond +-amp a step may reach, as a fraction of amp
 GAIN_MIN = 1.0 / 64   # cyclic: least servo gain (halved on each sign-alternating error, see run)
 SECANT_MEMORY = 0.5   # cyclic: weight of the past steps in the learnt shear secant, per step
+LAG_RIDGE = 0.1       # lag servo: ridge on the lagged modulus, relative to the weighted e.e
+LAG_MIN_CONDITION = 0.1   # lag servo: least det / (a11 a22) of the fit's normal equations to use it
 COLUMNS = ("time", "eps_a", "eps_v", "gamma", "q", "p", "tau", "pore_pressure", "cycle")
 
 
@@ -66,6 +68,7 @@ class ElementTest:
     max_steps: int = 2_000_000
     strain_cap: float = 2e-3           # max |d eps| per step the servo may ask for
     feedforward: float = 1.0           # weight of the unexplained response fed forward
+    lag_servo: bool = False            # cyclic: fit and invert a lagged shear response (see run)
     biot_modulus: float = 2.2e9 / 0.4  # Pa (water 2.2 GPa / porosity 0.4)
     biot_alpha: float = 1.0
     record_every: int = 1
@@ -219,6 +222,10 @@ def run(material, spec: ElementTest, engine: str = "", progress=None) -> Element
     events: dict = {}
     servo_err = overshoot = K_max = G_max = 0.0
     gain, err_prev = 1.0, 0.0             # cyclic: servo gain, last step's q error (Pa)
+    lag = cyc and spec.lag_servo
+    dev_prev = np.zeros((3, 3))           # lag servo: the last step's deviatoric strain increment
+    lag_sums = np.zeros(5)                # lag servo: weighted e.e, e.e', e'.e', s.e, s.e'
+    G_lag = 0.0                           # lag servo: the lagged shear modulus (Pa), <= 0 relaxes
     t = 0.0
 
     def record():
@@ -263,6 +270,8 @@ def run(material, spec: ElementTest, engine: str = "", progress=None) -> Element
             J_el, c_el = reduced_elastic(b)
             if reset or it == 1:
                 sec_num = sec_den = 0.0
+                lag_sums[:] = 0.0
+                G_lag = 0.0
                 unexplained = np.zeros(k)
                 Ks, Gs = (float(v[0]) for v in material.moduli())
             if ctl.drive != 0.0:   # strain-driven: elastic tangent
@@ -277,7 +286,10 @@ def run(material, spec: ElementTest, engine: str = "", progress=None) -> Element
             # depended on the CPU's BLAS kernel (issue 12); left to the proportional correction it
             # decays by the relaxation factor.
             feed = unexplained if ctl.feed is None else ctl.feed @ unexplained
-            x = np.linalg.solve(J, target - y_now - c - spec.feedforward * feed)
+            pending = spec.feedforward * feed
+            if lag:   # the response still to come from the last step replaces the fed-forward part
+                pending = ctl.C @ to_voigt(2.0 * G_lag * dev_prev)
+            x = np.linalg.solve(J, target - y_now - c - pending)
         x *= gain
         de = b + ctl.A @ x
         nrm = np.linalg.norm(de)
@@ -311,9 +323,28 @@ def run(material, spec: ElementTest, engine: str = "", progress=None) -> Element
                     # next), so a small step after a larger one saw a secant near zero or negative, and
                     # the next step jumped by the strain cap
                     memory = SECANT_MEMORY if cyc else 0.0
-                    sec_num = memory * sec_num + float(np.sum((ds_t - np.trace(ds_t) / 3.0 * np.eye(3)) * dev_e))
+                    dev_s = ds_t - np.trace(ds_t) / 3.0 * np.eye(3)
+                    sec_num = memory * sec_num + float(np.sum(dev_s * dev_e))
                     sec_den = memory * sec_den + ee
                     Gs = min(max(sec_num / (2 * sec_den), 1e-6 * G_el), 2.0 * G_el)
+                    if lag:
+                        # ds = 2 G0 de + 2 G1 de_prev by weighted least squares (ridge on G1, which is
+                        # unidentifiable when the increments repeat: only G0 + G1 is seen then)
+                        lag_sums[:] = memory * lag_sums + [ee, float(np.sum(dev_e * dev_prev)),
+                                                           float(np.sum(dev_prev * dev_prev)),
+                                                           float(np.sum(dev_s * dev_e)), float(np.sum(dev_s * dev_prev))]
+                        a11, a12, a22, b1, b2 = lag_sums
+                        ridge = LAG_RIDGE * a11
+                        det = a11 * (a22 + ridge) - a12 * a12
+                        if det > LAG_MIN_CONDITION * a11 * (a22 + ridge):   # else the plain secant
+                            g0 = (b1 * (a22 + ridge) - a12 * b2) / det
+                            g1 = (a11 * b2 - a12 * b1) / det
+                            # the immediate modulus is at least the relaxed (plain) secant: G1 <= 0
+                            Gs = min(max(0.5 * g0, Gs), 2.0 * G_el)
+                            G_lag = min(max(0.5 * g1, -Gs), 0.0)
+                        else:
+                            G_lag = 0.0
+                    dev_prev = dev_e
                 dv = float(np.trace(de_t))
                 if abs(dv) > 1e-14 and a2M == 0.0:  # with a Biot modulus dv is tiny and noisy
                     Ks = min(max(float(np.trace(ds_t)) / 3.0 / dv, 1e-6 * K_el), 2.0 * K_el)
@@ -332,7 +363,7 @@ def run(material, spec: ElementTest, engine: str = "", progress=None) -> Element
             # in the next step) taught it a secant near zero; halve the gain, recover it once quiet
             e_q = float(ctl.C[-1] @ sv - target[-1])
             ringing = e_q * err_prev < 0 and min(abs(e_q), abs(err_prev)) > dq
-            gain = max(0.5 * gain, GAIN_MIN) if ringing else min(1.0, 1.25 * gain)
+            gain = 1.0 if lag else (max(0.5 * gain, GAIN_MIN) if ringing else min(1.0, 1.25 * gain))
             err_prev = e_q
         if spec.drainage == "isochoric":  # excess pore pressure holding the lateral/vertical total stress
             ax = 2 if spec.kind == "simple_shear" else 0

@@ -53,6 +53,11 @@ def main(argv=None):
                     help="rolling friction while compacting (RevConfig.compaction_rolling)")
     ap.add_argument("--e-shift", type=float, default=0.0,
                     help="added to e0 (walls: the box's e that puts the interior at the paper's e0)")
+    ap.add_argument("--feedforward", type=float, default=ElementTest.feedforward,
+                    help="weight of the last step's unexplained response fed forward by the servo")
+    ap.add_argument("--lag-servo", choices=("auto", "on", "off"), default="auto",
+                    help="the servo fits and inverts a lagged shear response (ElementTest.lag_servo); "
+                         "auto: on for walls, whose stress lags its strain, off for periodic REVs")
     ap.add_argument("--out", default="runs/rev_cyclic")
     a = ap.parse_args(argv)
     sys.path.insert(0, str(pathlib.Path(__file__).parent))
@@ -72,7 +77,9 @@ def main(argv=None):
         e0 = float(ms.void_ratio(dr, a.e_min, a.e_max)) + a.e_shift
         spec = ElementTest(kind="cyclic_triaxial", drainage="isochoric", p0=P0, csr=csr, target_da=0.09,
                            max_cycles=a.max_cycles, stress_increment=a.stress_increment,
-                           strain_cap=a.strain_cap, dt=a.strain_cap / rate, zone_data=dict(void_ratio=e0))
+                           strain_cap=a.strain_cap, dt=a.strain_cap / rate, zone_data=dict(void_ratio=e0),
+                           feedforward=a.feedforward,
+                           lag_servo=a.lag_servo == "on" or (a.lag_servo == "auto" and a.boundary == "walls"))
         t0 = time.time()
         with Pool(cfg, backend="inline", n_workers=1) as pool:
             r = run(pool, spec, engine="rev_yade",

@@ -6,6 +6,7 @@ friction mu_c. The same packings (same cache keys) serve the cyclic jobs:
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_recipes.py --n 300 --seeds 1 2 3
     .venv/bin/python scripts/studies/rev_size_study.py --n 300 --kinds cyc59 --compaction-rolling zero
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_recipes.py --n 1000 3000 --rolling scaled
 Writes <out>/recipes.json after every packing (a rerun skips what is there).
 """
 from __future__ import annotations
@@ -30,6 +31,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, nargs="+", default=[300])
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--rolling", nargs="+", choices=ROLLING, default=list(ROLLING),
+                    help="recipes to measure (default all; 'scaled' alone reads the size study's packings)")
     ap.add_argument("--out", default="runs/rev_recipes")
     a = ap.parse_args(argv)
     out = Path(a.out)
@@ -38,7 +41,7 @@ def main(argv=None):
     rows = json.loads(path.read_text()) if path.exists() else []
     done = {(r["n"], r["seed"], r["compaction_rolling"]) for r in rows}
     for n in a.n:
-        for rolling in ROLLING:
+        for rolling in a.rolling:
             for seed in a.seeds:
                 if (n, seed, rolling) in done:
                     continue
