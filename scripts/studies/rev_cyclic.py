@@ -1,9 +1,11 @@
 """Undrained cyclic triaxial tests on a YADE REV: the two cases of P2PSand's acceptance (issue 3),
 p'0 = 60 kPa isotropic, isochoric, q = +- 2 CSR p'0, stopped at double-amplitude eps_a 9 %.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/rev_cyclic.py [--n 300 --model 1 --scale 10]
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_cyclic.py [--n 300 --model 1 --scale 10]
         [--case cyclic_Dr0.66_CSR0.147] [--out runs/rev_cyclic]
     ... --n 7000 --model 2          # the paper's REV (hours per case on one core)
+    ... --boundary walls --e-shift 0.07   # walls, the core at e0; the lag servo is on for walls
+                                          # (--lag-servo auto; on / off to force it)
 
 Relative density -> e0 with the paper's Toyoura limits e_min 0.6, e_max 1.0 (`--e-min/--e-max`;
 the paper's REVs "always show the same initial void ratio as the reference lab experiments"). The macro step is sized so that the largest strain step the
