@@ -134,10 +134,18 @@ def parse(water="", mesh=None, text=BASE):
     return config.parse(tomllib.loads(text), base_dir=REPO / "configs")
 
 
-def shaken(c, steps):
+def ready_to_shake(c, scheme=None):
+    """The config's model at equilibrium with its base motion attached (``scheme``: the flow's)."""
     model = build_model(c)
+    if scheme is not None:
+        model.hydro.scheme = scheme
     model.solve_equilibrium(c.equilibrium.ratio, c.equilibrium.max_steps)
     attach_base_motion(model, prepare_motion(c), c)
+    return model
+
+
+def shaken(c, steps):
+    model = ready_to_shake(c)
     model.run(np.inf, steps=steps, dt_refresh=100)
     return model
 
@@ -277,10 +285,7 @@ def _soft_free_column(k, safety=None, scheme="implicit", duration=2.0):
     if safety is not None:
         soft = soft.replace("output_interval = 0.005", f"output_interval = 0.005\ntime_step_safety = {safety}")
     c = parse(f'drainage = "flow"\npermeability = {k}\ndrained = ["zmax"]\n', text=soft)
-    model = build_model(c)
-    model.hydro.scheme = scheme
-    model.solve_equilibrium(c.equilibrium.ratio, c.equilibrium.max_steps)
-    attach_base_motion(model, prepare_motion(c), c)
+    model = ready_to_shake(c, scheme)
     p0, top, rows = model.pore_pressure().copy(), model.mesh.node_sets["zmax"][0], []
     model.run(duration, lambda m: rows.append((m.state_time(), *(m.pore_pressure() - p0), m.acceleration[top, 2])),
               dt_refresh=100)
@@ -330,10 +335,7 @@ def test_p2psand_gravel_column_at_a_tiny_pga_stays_at_rest(scheme):
 
     c = config.load(REPO / "configs" / "column_p2psand_dr60.toml", overrides=(
         'water.drainage="flow"', "water.permeability=0.01", 'water.drained=["zmax"]', "motion.pga=0.001"))
-    model = build_model(c)
-    model.hydro.scheme = scheme
-    model.solve_equilibrium(c.equilibrium.ratio, c.equilibrium.max_steps)
-    attach_base_motion(model, prepare_motion(c), c)
+    model = ready_to_shake(c, scheme)
     p0 = mean_stress(model.effective_stress).copy()
     low = p0.copy()
     assert model.dt / model.hydro.diffusion_limit() > 2.9

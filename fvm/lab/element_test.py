@@ -358,12 +358,13 @@ def run(material, spec: ElementTest, engine: str = "", progress=None) -> Element
         if k:
             err = float(np.abs(ctl.C @ sv - target).max()) / p0
             servo_err = max(servo_err, err)
-        if cyc:   # a q error that changes sign from step to step and exceeds the target's own step is the
-            # servo ringing: a response that lags its strain (a wall REV's stress relaxes by about half
-            # in the next step) taught it a secant near zero; halve the gain, recover it once quiet
+        if cyc and not lag:   # a q error that changes sign from step to step and exceeds the target's
+            # own step is the servo ringing: a response that lags its strain (a wall REV's stress relaxes
+            # by about half in the next step) taught it a secant near zero; halve the gain, recover it
+            # once quiet (the lag servo models the lag instead, at gain 1)
             e_q = float(ctl.C[-1] @ sv - target[-1])
             ringing = e_q * err_prev < 0 and min(abs(e_q), abs(err_prev)) > dq
-            gain = 1.0 if lag else (max(0.5 * gain, GAIN_MIN) if ringing else min(1.0, 1.25 * gain))
+            gain = max(0.5 * gain, GAIN_MIN) if ringing else min(1.0, 1.25 * gain)
             err_prev = e_q
         if spec.drainage == "isochoric":  # excess pore pressure holding the lateral/vertical total stress
             ax = 2 if spec.kind == "simple_shear" else 0

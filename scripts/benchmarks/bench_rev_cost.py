@@ -292,6 +292,23 @@ def pool_overhead(entries: list[dict], macro: int) -> dict:
     return out
 
 
+def zone_rates(t: np.ndarray, strain: np.ndarray, zone: int) -> np.ndarray:
+    """The zone's symmetric strain rate [rows - 1, 3, 3] (1/s) between result rows (time t [rows] s,
+    zone strains [rows, nz, 3, 3])."""
+    D = (strain[1:, zone] - strain[:-1, zone]) / np.diff(t)[:, None, None]
+    return 0.5 * (D + D.transpose(0, 2, 1))
+
+
+def step_along(rev, rates: np.ndarray, every: int, dt: float) -> int:
+    """Step ``rev`` along ``rates`` [rows, 3, 3], each held for ``every`` macro steps of ``dt`` (s), as
+    the run did between its result rows; -> the DEM steps taken."""
+    n_dem = 0
+    for D in rates:
+        for _ in range(every):
+            n_dem += rev.step(D, dt)["n_sub"]
+    return n_dem
+
+
 def replay(entries: list[dict], results: Path, zones=(0, 4, 9)) -> dict:
     """The default column's REVs under the strain history their zones had in a real run of it
     (``results``: its results.h5; the zone strain rate between two rows held for the row's macro
@@ -309,13 +326,8 @@ def replay(entries: list[dict], results: Path, zones=(0, 4, 9)) -> dict:
         rev = load(e)
         dt = (t[1] - t[0]) / every
         quiet = measure(e, 1.0)
-        n_dem, c0 = 0, time.process_time()
-        w0 = time.perf_counter()
-        for k in range(len(t) - 1):
-            D = (strain[k + 1, z] - strain[k, z]) / (t[k + 1] - t[k])
-            D = 0.5 * (D + D.T)
-            for _ in range(every):
-                n_dem += rev.step(D, dt)["n_sub"]
+        c0, w0 = time.process_time(), time.perf_counter()
+        n_dem = step_along(rev, zone_rates(t, strain, z), every, dt)
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
         macro = every * (len(t) - 1)
         step = (cpu - macro * quiet["seconds_fixed"]) / n_dem

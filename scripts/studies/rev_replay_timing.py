@@ -38,15 +38,12 @@ def replay(zone: int, results: Path, chunks: int = 8) -> None:
     O.timingEnabled = True
     collider = next(e for e in O.engines if "Collider" in type(e).__name__)
     dt = (t[1] - t[0]) / every
+    rates = brc.zone_rates(t, strain, zone)
     for rows in np.array_split(np.arange(len(t) - 1), chunks):
         for engine in O.engines:
             engine.execTime = 0
-        n_dem, cpu, runs = 0, time.process_time(), collider.numAction
-        for k in rows:
-            D = (strain[k + 1, zone] - strain[k, zone]) / (t[k + 1] - t[k])
-            D = 0.5 * (D + D.T)
-            for _ in range(every):
-                n_dem += rev.step(D, dt)["n_sub"]
+        cpu, runs = time.process_time(), collider.numAction
+        n_dem = brc.step_along(rev, rates[rows], every, dt)
         cpu = time.process_time() - cpu
         total = sum(e.execTime for e in O.engines) or 1
         shares = ", ".join(f"{type(e).__name__} {e.execTime / total:.2f}" for e in O.engines if e.execTime > 0.01 * total)
