@@ -259,15 +259,52 @@ def _prepare(cfg: RevConfig, goal: np.ndarray, e0: float, seed: int, iso: np.nda
     return rev
 
 
+def identity(rev: Rev, key: str) -> dict:
+    """What names a packing beyond its seed (a seed does not pin a packing across code versions):
+    its cache ``key``, void ratio ``e``, the stress reached (Pa, tension-positive diagonal), the
+    geometric coordination 2 C / N (all spheres) and the mechanical one (rattlers removed, with
+    the rattler fraction), and the compaction friction mu_c that made it."""
+    from .structure import contact_structure
+    s = contact_structure(rev)
+    geometric = rev.measure()["coordination"]
+    stress = np.asarray(rev.meta.get("stress", rev.servo_stress()), float)
+    return dict(key=key, e=float(rev.meta["e"]), stress=np.diag(stress).tolist(),
+                coordination=float(geometric), mechanical_coordination=float(s["coordination"]),
+                rattler_fraction=float(s["rattler_fraction"]), mu_c=float(rev.meta["mu_c"]),
+                prepared_by=rev.meta.get("prepared_by", "unknown"))
+
+
+def source_commit() -> str:
+    """The git commit of this source tree (``+dirty`` with uncommitted changes), or 'unknown'."""
+    import subprocess
+    here = Path(__file__).resolve().parent
+    try:
+        run = lambda *a: subprocess.run(["git", "-C", str(here), *a], capture_output=True, text=True,  # noqa: E731
+                                        timeout=10, check=True).stdout.strip()
+        return run("rev-parse", "--short=12", "HEAD") + ("+dirty" if run("status", "--porcelain", "--", ".") else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def describe(ident: dict) -> str:
+    """One line naming a packing (for logs, study tables, assertion messages)."""
+    return (f"packing {ident['key']} (e {ident['e']:.4f}, coordination {ident['coordination']:.2f} geometric / "
+            f"{ident['mechanical_coordination']:.2f} mechanical, mu_c {ident['mu_c']:.4f})")
+
+
 def load_or_prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) -> tuple[Rev, bool]:
-    """The cached packing for (cfg, stress, e0, seed) or a new one (then written). -> (rev, loaded)."""
+    """The cached packing for (cfg, stress, e0, seed) or a new one (then written). -> (rev, loaded);
+    ``rev.meta['identity']`` names the packing (:func:`identity`)."""
     goal = check_goal(cfg, stress)
     key = cfg.packing_key(goal, e0, seed)
     d = cfg.cache_path()
     f = d / f"{key}.scene"
     if f.exists():
-        return Rev.from_bytes(cfg, f.read_bytes(), damping=cfg.damping), True
+        rev = Rev.from_bytes(cfg, f.read_bytes(), damping=cfg.damping)
+        rev.meta["identity"] = identity(rev, key)
+        return rev, True
     rev = prepare(cfg, goal, e0, seed, log)
+    rev.meta["prepared_by"] = source_commit()
     data = rev.to_bytes()
     cached = publish(d, key, data, json.dumps(dict(config=cfg.to_dict(), meta=rev.meta), indent=1))
     if cached != data and log:
@@ -275,6 +312,7 @@ def load_or_prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, lo
     # continue from the bytes cached, as a later load will: a live scene and its reload differ
     # by round-off, which chaos amplifies (a cold-cache run would not repeat a warm-cache one)
     rev.load_bytes(cached, damping=cfg.damping)
+    rev.meta["identity"] = identity(rev, key)
     return rev, False
 
 

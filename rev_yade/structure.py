@@ -82,3 +82,38 @@ def contact_structure(rev) -> dict:
     z, rattlers = coordination(np.array(pairs), len(index))
     return {"coordination": z, "rattler_fraction": rattlers, "mobilised_friction": float(np.mean(ratio)),
             "contacts": len(pairs)}
+
+
+def contact_normals(rev) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sphere-sphere contacts carrying a normal force: unit normals [c,3], normal force magnitudes
+    [c] (N), branch lengths [c] (m, centre to centre)."""
+    from . import yadeenv
+    rev.activate()
+    O = yadeenv.load().O
+    spheres = set(rev.sphere_ids.tolist())
+    rows = [(*i.geom.normal, i.phys.normalForce.norm(), i.geom.refR1 + i.geom.refR2 - i.geom.penetrationDepth)
+            for i in O.interactions if i.isReal and i.id1 in spheres and i.id2 in spheres]
+    rows = np.array([r for r in rows if r[3] > 0], float).reshape(-1, 5)
+    return rows[:, :3], rows[:, 3], rows[:, 4]
+
+
+def fabric(rev) -> dict:
+    """Contact-normal fabric of a REV (force-carrying sphere-sphere contacts): F = <n n> (trace 1),
+    the force-weighted <f n n> / <f>, their deviatoric invariants sqrt(3/2) |dev F| (0: isotropic),
+    the share of contacts within 45 degrees of the horizontal plane, and how the lateral stress is
+    carried: the fewest contacts whose share (f l (n_x^2 + n_y^2) / 2) makes half of the sum, as a
+    fraction of all contacts, and their mean |n_z|."""
+    n, f, l = contact_normals(rev)
+    out = dict(contacts=len(f))
+    if not len(f):
+        return out
+    nn = np.einsum("ci,cj->cij", n, n)
+    F = nn.mean(axis=0)
+    Fw = np.einsum("c,cij->ij", f, nn) / f.sum()
+    inv = lambda a: float(np.sqrt(1.5) * np.linalg.norm(a - np.trace(a) / 3 * np.eye(3)))  # noqa: E731
+    lateral = f * l * (n[:, 0] ** 2 + n[:, 1] ** 2) / 2
+    order = np.argsort(lateral)[::-1]
+    half = int(np.searchsorted(np.cumsum(lateral[order]), 0.5 * lateral.sum())) + 1
+    return dict(out, fabric=F.tolist(), fabric_weighted=Fw.tolist(), anisotropy=inv(F), anisotropy_weighted=inv(Fw),
+                horizontal_share=float(np.mean(np.abs(n[:, 2]) < np.sqrt(0.5))),
+                lateral_half_carriers=half / len(f), lateral_carriers_nz=float(np.abs(n[order[:half], 2]).mean()))

@@ -44,7 +44,7 @@ class Worker:
         return self._handlers[type(message)](message)
 
     def initialize(self, message: Initialize):
-        from ..packing import load_or_prepare
+        from ..packing import describe, load_or_prepare
         metas, res, kk, gg = [], [], [], []
         t0 = time.monotonic()
         n = len(message.zones)
@@ -59,7 +59,7 @@ class Worker:
                                    f"{exc}") from None
             elapsed = time.monotonic() - t0
             how = "loaded from the cache" if loaded else f"prepared in {time.monotonic() - t:.0f} s"
-            _progress(f"zone {zone} {how} (e {rev.meta['e']:.4f}); {done}/{n} of this worker's zones, "
+            _progress(f"zone {zone} {how}: {describe(rev.meta['identity'])}; {done}/{n} of this worker's zones, "
                       f"elapsed {elapsed:.0f} s, ETA {elapsed / done * (n - done):.0f} s")
             self.revs[zone] = rev
             k, g = rev.moduli()
@@ -67,7 +67,7 @@ class Worker:
             gg.append(g)
             m = rev.meta
             metas.append(dict(zone=zone, loaded=loaded, e=m["e"], mu_c=m["mu_c"], dt_crit=m["dt_crit"],
-                              stress=np.array(m["stress"]), prep_seconds=m["prep_seconds"]))
+                              stress=np.array(m["stress"]), prep_seconds=m["prep_seconds"], identity=m["identity"]))
             res.append(rev.measure())
         return dict(meta=metas, K=np.array(kk), G=np.array(gg), **_stack(res))
 
