@@ -5,7 +5,9 @@ config -> run -> results.h5.
 Exact solution (d'Alembert, reflections at the free top and the rigid base):
     a_surface(t) = 2 sum_k (-1)^k a_base(t - (2k + 1) H / V_P),   V_P = sqrt(M / rho),
 M the constrained modulus K + 4G/3. Input: a Ricker wavelet of acceleration (its velocity and
-displacement return to zero, so no baseline correction), recorded over 20 round trips.
+displacement return to zero, so no baseline correction), recorded over 20 round trips, through the
+default [motion] taper: the record starts at rest, so its own start, within 0.2 s of the pulse, is
+not ramped (issue 22 item 6: it was, and the run missed the exact series by 20 % at any mesh).
 
 Tolerance, derived from the dispersion we expect: laterally tied, the mesh is a chain of linear
 elements with lumped masses, and with central differences its waves of frequency w travel at
@@ -70,7 +72,6 @@ poisson = {NU}
 file = "{record}"
 units = "g"
 baseline = false
-taper = 0.0
 direction = "z"
 [boundary]
 base = "rigid"
@@ -88,8 +89,9 @@ def nrmse(a, b):
 
 
 @pytest.mark.parametrize("n_zones", [10, 40])
-def test_surface_acceleration_matches_exact_layer_solution(tmp_path, n_zones):
+def test_surface_acceleration_matches_exact_layer_solution(tmp_path, n_zones, capsys):
     t, a_top = run_layer(tmp_path, n_zones)
+    assert "taper: none at the start (the record starts at rest)" in capsys.readouterr().err   # the run's log
     dt = float(np.median(np.diff(t[1:])))
     h = H / n_zones
     nu = VP * dt / h

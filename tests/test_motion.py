@@ -165,6 +165,60 @@ def test_window_and_taper():
         m.window(10.0, 20.0, taper=6.0)
 
 
+def ricker_config(tmp_path, **motion):
+    """A 10 Hz Ricker pulse peaking at 0.15 s (0.3 g), 2 s long at dt 1 ms, as a config's [motion]
+    with the defaults (taper 0.2 s, baseline correction) but for ``motion``; (config, record in m/s^2)."""
+    from fvm.app import config
+    t = np.arange(2001) * 1e-3
+    x = (np.pi * 10.0 * (t - 0.15)) ** 2
+    a = 0.3 * (1 - 2 * x) * np.exp(-x)                    # g; |a(0)| = 3e-9 g: at rest
+    np.savetxt(tmp_path / "ricker.txt", np.column_stack([t, a]))
+    c = config.parse({"motion": {"file": str(tmp_path / "ricker.txt"), **motion},
+                      "material": {"shear_modulus": 1e7, "poisson": 0.3}})
+    return c, a * G_STANDARD
+
+
+def test_a_pulse_near_the_start_of_a_whole_record_keeps_its_peak(tmp_path):
+    """Issue 22 item 6: the default taper ramped the whole record's first 0.2 s, cutting this pulse's
+    peak by 15.8 %. Its start is at rest, so it is no longer ramped. Tolerances: without the baseline
+    correction nothing else touches the record (round-off); with it, the applied motion is the
+    project's correction of the untouched record, bit for bit, and the peak moves by that correction
+    alone (6e-5 of it here: the pulse's displacement, a bump of 1/(2 pi^2 f^2) = 5e-4 s^2 times its
+    peak, is what the polynomial fits); 1e-4 allows it and nothing of the 15.8 % cut."""
+    from fvm.site.column import describe_motion, prepare_motion
+    c, a = ricker_config(tmp_path, baseline=False)
+    m = prepare_motion(c)
+    assert m.meta["ramps"] == (0.0, 0.2)          # the end is quiet: ramped (cuts nothing)
+    np.testing.assert_allclose(m.acc, a, rtol=0, atol=1e-12 * np.abs(a).max())
+    c, a = ricker_config(tmp_path)
+    m = prepare_motion(c)
+    expected = GroundMotion(1e-3, a).window(0.0, 2.0, 0.2, ramp=(False, True)).baseline_corrected(taper=0.2)
+    np.testing.assert_array_equal(m.acc, expected.acc)
+    assert abs(m.pga / np.abs(a).max() - 1) < 1e-4
+    text = describe_motion(m)
+    assert "taper: none at the start (the record starts at rest), 0.2 s at the end" in text
+    assert f"PGA {m.pga / G_STANDARD:.4g} g = {m.pga:.4g} m/s2" in text
+
+
+@pytest.mark.parametrize("cut", [{"window": [0.0, 1.0]}, {"strongest": 0.5}])
+def test_a_window_cut_out_of_a_record_keeps_its_ramps(tmp_path, cut):
+    from fvm.site.column import describe_motion, prepare_motion
+    c, a = ricker_config(tmp_path, **cut)
+    m = prepare_motion(c)
+    assert m.meta["ramps"] == (0.2, 0.2) and m.acc[0] == 0.0 and m.acc[-1] == 0.0
+    assert m.pga < 0.9 * np.abs(a).max()          # the ramp over the pulse: what a cut asks for
+    assert "taper: 0.2 s at the start, 0.2 s at the end" in describe_motion(m)
+
+
+def test_whole_record_ramps_an_end_that_is_not_at_rest():
+    t = np.arange(1001) * 0.01
+    m = GroundMotion(0.01, np.cos(2 * np.pi * t))   # full amplitude at both ends
+    assert m.end_ramps(0.2) == (True, True)
+    assert GroundMotion(0.01, np.sin(2 * np.pi * t)).end_ramps(0.2) == (False, False)   # at rest, not quiet
+    w = m.window(0.0, m.duration, 0.2, ramp=m.end_ramps(0.2))
+    assert w.acc[0] == 0.0 and w.acc[-1] == 0.0
+
+
 def test_strongest_window_finds_the_burst():
     dt = 0.01
     t = np.arange(6001) * dt

@@ -99,6 +99,8 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
     duration = c.duration if c.duration is not None else motion.duration
     if c.duration is not None and motion is not None:
         duration = min(c.duration, motion.duration)
+    if motion is not None:   # the applied PGA and the ramps at each end (fvm.site.column.prepare_motion)
+        print(f"motion: {describe_motion(motion)}", file=sys.stderr)
     print(describe_run(model, duration, schedule, c), file=sys.stderr, flush=True)
     prog = Progress("shaking", duration)
     meter = CostMeter(int(np.ceil((duration - model.time) / model.dt)))

@@ -36,9 +36,11 @@ def build_mesh(c):
 
 def prepare_motion(c):
     """The input motion as configured, or None: the window (cosine ramps of ``taper`` s at its ends:
-    inside an explicit ``window`` or the whole record, outside a ``strongest`` window, which is kept
-    whole), then the baseline correction (which keeps the ramped ends at zero acceleration), then
-    the scaling, so that the applied motion's peak is the configured ``pga``."""
+    inside an explicit ``window``, outside a ``strongest`` window, which is kept whole; on the whole
+    record at an end that is not at rest or is quiet over the ramp, never over a pulse near an end at
+    rest: ``GroundMotion.end_ramps``), then the baseline correction (its correction ramped over
+    ``taper`` s at both ends, so that it keeps them at the record's acceleration), then the scaling,
+    so that the applied motion's peak is the configured ``pga``."""
     if c.motion is None:
         return None
     mo = c.motion
@@ -48,7 +50,7 @@ def prepare_motion(c):
     elif mo.strongest is not None:
         motion = motion.strongest_window(mo.strongest, taper=mo.taper)
     else:
-        motion = motion.window(0.0, motion.duration, taper=mo.taper)
+        motion = motion.window(0.0, motion.duration, taper=mo.taper, ramp=motion.end_ramps(mo.taper))
     if mo.baseline:
         motion = motion.baseline_corrected(taper=motion.meta["taper"])
     if mo.pga is not None:
@@ -57,14 +59,18 @@ def prepare_motion(c):
 
 
 def describe_motion(motion) -> str:
-    """One line naming the applied record: station and component, file, window, ramps, PGA."""
+    """One line naming the applied record: station and component, file, window, the ramp at each
+    end, the applied PGA (g and m/s^2)."""
     if motion is None:
         return "none"
     text = f"{motion.name} ({Path(motion.source).name})"
     if "window" in motion.meta:
         t0, t1 = motion.meta["window"]
-        text += f", record {t0:.3f}-{t1:.3f} s with {motion.meta['taper']:g} s ramps"
-    return text + f", PGA {motion.pga / G_STANDARD:.3g} g"
+        ramps = motion.meta.get("ramps", (motion.meta["taper"],) * 2)
+        where = [f"{r:g} s at the {end}" if r > 0 else f"none at the {end} (the record {end}s at rest)"
+                 for r, end in zip(ramps, ("start", "end"))]
+        text += f", record {t0:.3f}-{t1:.3f} s, taper: {', '.join(where)}"
+    return text + f", PGA {motion.pga / G_STANDARD:.4g} g = {motion.pga:.4g} m/s2"
 
 
 def history_nodes(mesh) -> np.ndarray:

@@ -26,6 +26,13 @@ from pathlib import Path
 import numpy as np
 
 G_STANDARD = 9.80665  # m/s^2, standard gravity used for every unit conversion here
+# The whole record's ramps (GroundMotion.end_ramps): an end is at rest when its sample's |a| <= AT_REST x PGA,
+# quiet when every |a| within the ramp is. An end at rest but not quiet (a pulse within the ramp) is not
+# ramped: the ramp would cut the record's own content, and the step from rest it leaves is at most 1 % of
+# the peak (its response, a step's dynamic amplification being at most 2, within 2 % of the peak's). A
+# quiet end is ramped: that changes the record by at most 1 % of the peak there and leaves no step. The
+# shipped accelerograms start and end quiet (pre-event noise below 0.25 % of their PGA over 0.2 s).
+AT_REST = 0.01
 
 UNIT_FACTORS = {"g": G_STANDARD, "m/s2": 1.0, "cm/s2": 0.01, "gal": 0.01}
 _UNIT_ALIASES = {
@@ -132,11 +139,22 @@ class GroundMotion:
         factor = target / self.pga
         return self._derived(self.acc * factor, scale_factor=self.meta.get("scale_factor", 1.0) * factor)
 
-    def window(self, t_start: float, t_end: float, taper: float = 0.0) -> "GroundMotion":
+    def end_ramps(self, taper: float, tolerance: float = AT_REST) -> tuple[bool, bool]:
+        """Whether the (start, end) of the record should get a ``taper`` [s] ramp: yes where its
+        sample is not at rest (|a| > ``tolerance`` x PGA: the ramp removes the step from rest) or where
+        the record is quiet over the whole ramp (every |a| there <= that: the ramp cuts nothing); no
+        where it is at rest but not quiet (a pulse within ``taper`` s of it), which a ramp would cut."""
+        limit, a = tolerance * self.pga, np.abs(self.acc)
+        n = int(round(float(taper) / self.dt)) + 1   # the samples within a ramp
+        return tuple(bool(a[i] > limit or a[part].max() <= limit)
+                     for i, part in ((0, slice(0, n)), (-1, slice(-n, None))))
+
+    def window(self, t_start: float, t_end: float, taper: float = 0.0, ramp=(True, True)) -> "GroundMotion":
         """Samples with t_start <= t <= t_end, re-timed to start at 0.
 
         ``taper`` [s]: length of a half-cosine (Hann) ramp applied at each end (0 = none); it must
-        not exceed half the window length.
+        not exceed half the window length. ``ramp``: (start, end), which ends get it. The lengths
+        applied are ``meta['ramps']`` (s, start and end); ``meta['taper']`` is ``taper``.
         """
         t_start, t_end, taper = float(t_start), float(t_end), float(taper)
         if not (0.0 <= t_start < t_end):
@@ -150,8 +168,9 @@ class GroundMotion:
         a = self.acc[i0:i1 + 1].copy()
         if taper < 0.0 or taper > 0.5 * (i1 - i0) * self.dt + 1e-12:
             raise ValueError(f"window: taper={taper} s must be in [0, half the window length]")
-        a *= _ramps(a.size, int(round(taper / self.dt)))
-        return self._derived(a, window=(i0 * self.dt, i1 * self.dt), taper=taper)
+        ramps = tuple(taper if r else 0.0 for r in ramp)
+        a *= _ramps(a.size, *(int(round(r / self.dt)) for r in ramps))
+        return self._derived(a, window=(i0 * self.dt, i1 * self.dt), taper=taper, ramps=ramps)
 
     def strongest_window(self, duration: float, taper: float = 0.0) -> "GroundMotion":
         """The window of length ``duration`` [s] holding the largest Arias intensity increase, kept
@@ -303,13 +322,17 @@ class MotionHistory:
 
 
 # -------------------------------------------------------------------- helpers
-def _ramps(n: int, n_taper: int) -> np.ndarray:
-    """Weights [n]: half-cosine (Hann) ramps over the first and last ``n_taper`` samples, 1 between."""
+def _ramps(n: int, n_taper: int, n_end: int | None = None) -> np.ndarray:
+    """Weights [n]: half-cosine (Hann) ramps over the first ``n_taper`` and the last ``n_end``
+    (default ``n_taper``) samples, 1 between."""
     w = np.ones(n)
-    if n_taper > 0:
-        ramp = 0.5 * (1.0 - np.cos(np.pi * np.arange(n_taper) / n_taper))
-        w[:n_taper] *= ramp
-        w[n - n_taper:] *= ramp[::-1]
+    for k, head in ((n_taper, True), (n_taper if n_end is None else n_end, False)):
+        if k > 0:
+            ramp = 0.5 * (1.0 - np.cos(np.pi * np.arange(k) / k))
+            if head:
+                w[:k] *= ramp
+            else:
+                w[n - k:] *= ramp[::-1]
     return w
 
 
