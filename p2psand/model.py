@@ -18,6 +18,7 @@ from .params import DM04Parameters, P2PSandParameters
 SUBSTEP_STRAIN = 5e-5   # largest strain increment norm of one kernel sub-step (-)
 _STATE_KEYS = ("stress", "alpha", "alpha_in", "fabric", "void_ratio", "memory", "half_cycles",
                "fabric_path", "fabric_peak", "z_max", "c_z", "Dr0")
+_TENSOR_KEYS = ("stress", "alpha", "alpha_in", "fabric")
 
 
 class BoundingSurfaceModel:
@@ -122,6 +123,11 @@ class BoundingSurfaceModel:
             raise ValueError(f"restore: state lacks {missing}")
         if self.nz and len(state["stress"]) != self.nz:
             raise ValueError(f"restore: state holds {len(state['stress'])} zones, the model {self.nz}")
+        nz = len(state["stress"])   # every array one per zone (the kernel reads them unchecked)
+        wrong = [k for k in _STATE_KEYS if np.shape(state[k]) != ((nz, 3, 3) if k in _TENSOR_KEYS else (nz,))]
+        if wrong:
+            raise ValueError(f"restore: state {wrong} not of the shape of {nz} zones ([nz, 3, 3] for "
+                             f"{', '.join(_TENSOR_KEYS)}, [nz] for the others)")
         self.S = -np.array(state["stress"], dtype=float)
         self.A, self.Ain, self.Z = (np.array(state[k], dtype=float) for k in ("alpha", "alpha_in", "fabric"))
         self.E, self.Mm = np.array(state["void_ratio"], float), np.array(state["memory"], float)

@@ -160,6 +160,10 @@ class Pool:
         data, off = np.asarray(state["rev_bytes"], np.uint8), np.asarray(state["rev_offsets"], int)
         if len(off) != self.nz + 1:
             raise ValueError(f"Pool.restore: state holds {len(off) - 1} zones, pool has {self.nz}")
+        if data.ndim != 1 or off[0] != 0 or off[-1] != len(data) or np.any(np.diff(off) <= 0) \
+                or np.shape(state["stress"]) != (self.nz, 3, 3):
+            raise ValueError(f"Pool.restore: state of {self.nz} zones malformed: rev_offsets must rise from 0 to "
+                             f"len(rev_bytes) = {data.size}, stress be [{self.nz}, 3, 3] (got {np.shape(state['stress'])})")
         if self.group.lost and self.group.restartable:
             self.group = WorkerGroup(self.backend, self.cfg, self.n_workers)
         g = self._gather(self._call(lambda w: RestoreState(

@@ -59,6 +59,9 @@ def materials(cfg: RevConfig):
     return grain, wall
 
 
+ENGINE_TYPES = ("ForceResetter", "InsertionSortCollider", "InteractionLoop", "NewtonIntegrator")   # engines()
+
+
 def engines(cfg: RevConfig, damping: float | None = None):
     """The REV's engine list; Cundall damping ``damping`` (default cfg.damping).
 
@@ -110,9 +113,19 @@ class Rev:
         return rev
 
     def load_bytes(self, data: bytes, damping: float | None = None):
+        """Load a scene saved by :meth:`to_bytes` (a checkpoint's, the packing cache's). Its engines
+        must be the REV's own (:data:`ENGINE_TYPES`, by type name): a scene can carry others, e.g. a
+        ``PyRunner`` whose command YADE would execute, so any other is refused (``ValueError`` naming
+        it, the scene's engines cleared) before anything steps."""
         y = _y()
         self.activate()
         y.O.stringToScene(bytes(data))
+        names = [type(e).__name__ for e in y.O.engines]
+        if names != list(ENGINE_TYPES):
+            y.O.engines = []
+            other = [n for n in names if n not in ENGINE_TYPES] or names
+            raise ValueError(f"REV scene refused: engine {other[0]!r} (engines {names}; a REV's are "
+                             f"{list(ENGINE_TYPES)}): not the REV's own, nothing of it run")
         self.meta = json.loads(y.O.tags["rev_meta"])
         self._grad = _np3(y.O.cell.velGrad) if y.O.periodic else None
         self._cache_bodies()

@@ -11,6 +11,7 @@ import h5py
 import numpy as np
 
 from conftest import DATA, REPO
+from fvm.app import checkpoint
 from fvm.io import results
 
 MPIEXEC = ["mpiexec", "--allow-run-as-root", "--oversubscribe"]   # OpenMPI as root, more ranks than cores
@@ -82,7 +83,7 @@ def wait_for_checkpoints(proc, out, count: int, timeout=900):
     so that a signal sent next lands during shaking however fast or loaded the machine is.
     A new checkpoint is a change of (inode, mtime, size): the filesystem may give the new file the
     inode its predecessor freed (ext4 alternates two), so an inode alone does not tell."""
-    path = Path(out) / "checkpoint.pkl"
+    path = Path(out) / checkpoint.NAME
 
     def signature():
         st = os.stat(path)

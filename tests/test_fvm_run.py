@@ -7,7 +7,6 @@ scene's reload differs from the live one by round-off: the schedule makes every 
 same steps).
 """
 import json
-import pickle
 import random
 import signal
 import time
@@ -18,7 +17,7 @@ import pytest
 from column_cases import DEM_MATERIAL
 from conftest import DATA
 from fvm.io import results
-from fvm.app import run
+from fvm.app import checkpoint, run
 from run_helpers import rows, signal_when, start
 
 CONFIG = f"""
@@ -99,7 +98,7 @@ def test_killed_at_a_random_step_and_resumed_equals_unbroken_run(tmp_path, engin
     first_checkpoint = int(RUNS[engine][1] / 0.002) + 1
     kill_row = random.Random().randint(first_checkpoint + 1, total - 1)
     out = tmp_path / "broken"
-    signal_when(start(cfg, out), lambda: (out / "checkpoint.pkl").exists() and rows(out / "results.h5") >= kill_row)
+    signal_when(start(cfg, out), lambda: (out / checkpoint.NAME).exists() and rows(out / "results.h5") >= kill_row)
     run.run(None, out, resume=True)
     assert_identical(out, unbroken), f"killed at row {kill_row} of {total}"
 
@@ -113,8 +112,7 @@ def test_sigterm_writes_a_safety_checkpoint_without_perturbing_the_run(tmp_path)
     code = signal_when(proc, lambda: rows(out / "results.h5") >= 600, sig=signal.SIGTERM)
     assert code == 4, proc.stderr.read()
     assert "safety checkpoint" in proc.stderr.read()
-    with open(out / "checkpoint.pkl", "rb") as f:
-        assert pickle.load(f)["exact"] is False
+    assert checkpoint.header(out / checkpoint.NAME)["exact"] is False
     run.run(None, out, resume=True)
     assert_identical(out, run.run(cfg, tmp_path / "unbroken"))
 
@@ -136,8 +134,7 @@ def test_a_signal_before_shaking_stops_the_run_at_its_first_checkpoint(tmp_path,
     out = tmp_path / "stopped"
     with pytest.raises(run.RunStopped, match="SIGUSR1 before shaking"):
         run.run(cfg, out)
-    with open(out / "checkpoint.pkl", "rb") as f:
-        state = pickle.load(f)
+    state = checkpoint.header(out / checkpoint.NAME)
     assert state["exact"] is True and state["rows"] == 1
     monkeypatch.undo()
     run.run(None, out, resume=True)
@@ -151,9 +148,9 @@ def test_failure_hint_names_the_run_to_resume_only_when_it_has_a_checkpoint(tmp_
         d.mkdir()
         (d / "config.toml").write_text("")
         time.sleep(0.01)
-    (first / "checkpoint.pkl").write_bytes(b"")          # a finished earlier run of a compare
+    (first / checkpoint.NAME).write_bytes(b"")          # a finished earlier run of a compare
     assert "nothing to resume" in _after_failure(tmp_path) and str(second) in _after_failure(tmp_path)
-    (second / "checkpoint.pkl").write_bytes(b"")
+    (second / checkpoint.NAME).write_bytes(b"")
     assert f"fvm resume {second}" in _after_failure(tmp_path)
 
 

@@ -3,14 +3,13 @@ REVs) writes the local pool's results.h5 bit for bit, at fewer, as many and more
 zones; a killed rank aborts the job, leaves its last checkpoint, and ``resume`` under a new
 mpiexec continues from it to the same results."""
 import os
-import pickle
 import random
 import signal
 
 import numpy as np
 import pytest
 
-from fvm.app import run
+from fvm.app import checkpoint, run
 from run_helpers import (MPIEXEC, assert_same_datasets, datasets, dem3_config, mpi_ranks, start,
                          wait_for_checkpoints)
 
@@ -45,8 +44,7 @@ def test_a_killed_rank_leaves_the_checkpoint_and_resume_under_mpiexec_continues(
     os.kill(mpi_ranks(proc.pid)[rank], signal.SIGKILL)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode != 0, f"rank {rank} killed after the end? {err}"
-    with open(out / "checkpoint.pkl", "rb") as f:
-        assert pickle.load(f)["exact"] is True    # a scheduled checkpoint, not a safety save
+    assert checkpoint.header(out / checkpoint.NAME)["exact"] is True    # a scheduled checkpoint, not a safety save
     resumed = start(None, out, launcher, command="resume")
     _, err = resumed.communicate(timeout=600)
     assert resumed.returncode == 0, err
@@ -77,8 +75,7 @@ def test_sigusr1_to_mpiexec_writes_a_safety_checkpoint_and_resume_completes_the_
     os.kill(proc.pid, signal.SIGUSR1)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 4 and ("safety checkpoint" in err or "before shaking" in err), err
-    with open(out / "checkpoint.pkl", "rb") as f:
-        stopped = pickle.load(f)
+    stopped = checkpoint.header(out / checkpoint.NAME)
     # stopped during shaking: a safety save (no reload); at the start checkpoint: that one, exact
     assert stopped["exact"] is ("before shaking" in err)
     resumed = start(None, out, launcher, command="resume")

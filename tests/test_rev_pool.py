@@ -67,6 +67,32 @@ def test_state_restore_then_100_steps_matches_unbroken_run():
     assert np.abs(b - a).max() <= 1e-9 * np.abs(a).max()
 
 
+def test_a_scene_with_an_engine_not_the_revs_is_refused_before_it_steps(tmp_path):
+    """Issue 22 item 7: a checkpoint's REV scene is YADE's own archive, and a PyRunner engine in it
+    would run its command as YADE steps. Loading refuses any engine but the REV's own (ValueError
+    naming it), on the pool's restore too, before a step: the command never runs."""
+    from rev_yade import yadeenv
+    from rev_yade.scene import Rev
+    y, marker = yadeenv.load(), tmp_path / "ran"
+    testing.packing("periodic", testing.ISO)
+    cfg = testing.test_config()
+    with Pool(cfg, backend="inline", n_workers=1) as pool:
+        pool.initialize(testing.ISO[None], void_ratio=testing.TEST_E0)
+        state = pool.state()
+        crafted = Rev.from_bytes(cfg, state["rev_bytes"].tobytes())
+        y.O.engines = y.O.engines + [y.w.PyRunner(command=f"open({str(marker)!r}, 'w').close()", iterPeriod=1)]
+        evil = crafted.to_bytes()
+        y.O.step()
+        assert marker.exists()                    # the crafted scene runs its command when it steps
+        marker.unlink()
+        with pytest.raises(ValueError, match="REV scene refused: engine 'PyRunner'"):
+            Rev.from_bytes(cfg, evil)
+        with pytest.raises(WorkerError, match="REV scene refused: engine 'PyRunner'"):
+            pool.restore({**state, "rev_bytes": np.frombuffer(evil, np.uint8),
+                          "rev_offsets": np.array([0, len(evil)])})
+    assert not marker.exists()
+
+
 def test_second_request_is_a_cache_load(tmp_path):
     from rev_yade.packing import load_or_prepare
     cfg = RevConfig(n_particles=100, model=1, scale=10.0, cache_dir=str(tmp_path))

@@ -15,15 +15,26 @@ A safety save (SIGTERM or SIGUSR1, e.g. a batch system's warning before its wall
 writes the state without reloading it, so the live run is not perturbed; resuming from it repeats
 the unbroken run only within the engine's reload round-off (exactly for engines whose restore is
 exact, e.g. P2PSand and elasticity).
+
+The file (``checkpoint.npz``, :data:`NAME`) is data, never code: an npz archive read with
+``allow_pickle=False``, whose ``header`` member is JSON (``format``, ``rows``, ``schedule``,
+``exact``, and the name, dtype and shape of every array, ``/`` joining the keys of the nested
+``Model.state()``; a scalar is a 0-d array, a None has no array). A run directory may be handed on
+("resume my run"): a pickle there would run any code as the user who resumes it. So :func:`load`
+checks the format, the header against the arrays, and the model's part against the model's own
+arrays (dtype and shape) before it restores anything, and refuses anything else with a
+``ValueError`` naming the file; the material's ``restore`` checks its own part (Material rule 7;
+a DEM scene's engines: ``rev_yade.scene``). A ``checkpoint.pkl`` (:data:`LEGACY`, the pickled
+format before issue 22) is refused, never opened.
 """
 from __future__ import annotations
 
 import dataclasses
 import json
 import os
-import pickle
 import signal
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +43,8 @@ from ..material.protocol import NominalCost
 
 HOST_SECONDS_PER_TET = 1e-6        # nominal host cost per sub-tetrahedron and macro step (s)
 MATERIAL_SECONDS_PER_ZONE = 2e-6   # nominal cost of a zone update for engines without their own
-FORMAT = 2
+FORMAT = 3                         # 3: npz + JSON header (issue 22); 2: the pickle, refused
+NAME, LEGACY = "checkpoint.npz", "checkpoint.pkl"
 
 
 @dataclasses.dataclass
@@ -75,25 +87,134 @@ def save(path, model, rows: int, schedule: Schedule, reload: bool) -> None:
     """Write ``model.state()`` with the number of result rows it belongs to and the schedule
     (atomically: a kill while writing leaves the previous checkpoint). ``reload``: the material
     then continues from the written state (scheduled checkpoints); False for a safety save."""
-    state = {"format": FORMAT, "rows": rows, "schedule": dataclasses.astuple(schedule),
-             "exact": reload, "model": model.state()}
+    state = model.state()
+    leaves = dict(_flatten({"model": state}))
+    arrays = {key: np.asarray(value) for key, value in leaves.items() if value is not None}
+    layout = {key: [a.dtype.str, list(a.shape), isinstance(leaves[key], np.ndarray)] for key, a in arrays.items()}
+    header = {"format": FORMAT, "rows": int(rows), "schedule": list(dataclasses.astuple(schedule)),
+              "exact": bool(reload), "arrays": layout, "none": [k for k, v in leaves.items() if v is None]}
     tmp = Path(str(path) + ".tmp")
     with open(tmp, "wb") as f:
-        pickle.dump(state, f, protocol=pickle.HIGHEST_PROTOCOL)
+        np.savez(f, header=np.frombuffer(json.dumps(header).encode(), np.uint8), **arrays)
     os.replace(tmp, path)
     if reload:
-        model.material.restore(state["model"]["material"])
+        model.material.restore(state["material"])
+
+
+def find(out) -> Path:
+    """The checkpoint of run directory ``out``, its header checked (:func:`header`; every MPI rank
+    checks it alike); ``FileNotFoundError`` without one, ``ValueError`` for a ``checkpoint.pkl``
+    of an older version, which is never opened."""
+    path, legacy = Path(out) / NAME, Path(out) / LEGACY
+    if path.is_file():
+        header(path)
+        return path
+    if legacy.is_file():
+        raise ValueError(f"resume: {legacy} is a checkpoint of an older version, a Python pickle: an unsafe "
+                         f"format (loading it could run any code in it), not loaded; run the config again "
+                         f"(`python -m fvm run {Path(out) / 'config.toml'} --out DIR`)")
+    raise FileNotFoundError(f"resume: no checkpoint ({NAME}) in {out}")
+
+
+def header(path) -> dict:
+    """A checkpoint's header (``format``, ``rows``, ``schedule``, ``exact``, ``arrays``, ``none``),
+    checked for this version; ``ValueError`` naming the file otherwise. Reads nothing but it."""
+    def refuse(why):
+        return ValueError(f"resume: {path} is not a checkpoint of this version (format {FORMAT}: an npz "
+                          f"archive with a JSON header): {why}; not loaded")
+    with open(path, "rb") as f:
+        if f.read(4) != b"PK\x03\x04":
+            raise refuse("not an npz (zip) archive")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            head = json.loads(z["header"].tobytes())
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, UnicodeDecodeError) as exc:
+        raise refuse(f"no readable header ({exc})") from None
+    if not isinstance(head, dict) or head.get("format") != FORMAT:
+        raise refuse(f"format {head.get('format') if isinstance(head, dict) else None}")
+    kinds = dict(rows=int, schedule=list, exact=bool, arrays=dict, none=list)
+    bad = [k for k, kind in kinds.items() if not isinstance(head.get(k), kind)]
+    if not bad and (len(head["schedule"]) != 3 or not all(isinstance(v, (int, float)) for v in head["schedule"])):
+        bad = ["schedule"]
+    if not bad and not all(isinstance(v, list) and len(v) == 3 for v in head["arrays"].values()):
+        bad = ["arrays"]
+    if bad:
+        raise refuse(f"header fields {bad} malformed")
+    return head
 
 
 def load(path, model) -> dict:
-    """Restore ``model`` from a checkpoint; returns it (``rows``, ``schedule``, ``exact``)."""
-    with open(path, "rb") as f:
-        state = pickle.load(f)
-    if not isinstance(state, dict) or state.get("format") != FORMAT:
-        raise ValueError(f"resume: {path} is not a checkpoint of this version (format {FORMAT})")
-    model.restore(state["model"])
-    state["schedule"] = Schedule(*state["schedule"])
-    return state
+    """Restore ``model`` from a checkpoint; returns it (``rows``, ``schedule``, ``exact``). Checks
+    everything before restoring anything: the header (:func:`header`), that the archive holds the
+    arrays it lists with their dtype and shape, and that the model's part has exactly the keys, and
+    the dtypes and shapes, of the model's own state (``model.state(material=False)``); ``ValueError``
+    naming the file and what is wrong otherwise. The material's ``restore`` checks its part."""
+    head = header(path)
+    layout = head["arrays"]
+
+    def refuse(why):
+        return ValueError(f"resume: {path}: {why}; not loaded")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files if k != "header"}
+    except (OSError, ValueError, zipfile.BadZipFile) as exc:   # ValueError: e.g. an object (pickled) array
+        raise refuse(f"unreadable ({exc})") from None
+    if set(arrays) != set(layout):
+        raise refuse(f"arrays {sorted(set(arrays) ^ set(layout))} in the archive or in its header only")
+    state = {}
+    for key, a in sorted(arrays.items()):
+        dtype, shape, is_array = layout[key]
+        if a.dtype.str != dtype or list(a.shape) != shape:
+            raise refuse(f"{key}: {a.dtype.str} {list(a.shape)}, its header says {dtype} {shape}")
+        state[key] = a if is_array else a.item()
+    for key in head["none"]:
+        if key in state:
+            raise refuse(f"{key}: both an array and None")
+        state[key] = None
+    expected = dict(_flatten({"model": model.state(material=False)}))
+    host = {k for k in state if not k.startswith("model/material/")}
+    if host != set(expected):
+        raise refuse(f"the model's part has keys {sorted(host ^ set(expected))} it should not have or lacks")
+    for key, value in expected.items():
+        got = state[key]
+        if isinstance(value, np.ndarray):
+            if not isinstance(got, np.ndarray) or got.dtype != value.dtype or got.shape != value.shape:
+                raise refuse(f"{key}: {np.asarray(got).dtype} {np.shape(got)}, the model's is "
+                             f"{value.dtype} {value.shape}")
+        elif type(got) is not type(value):
+            raise refuse(f"{key}: {got!r}, the model's is a {type(value).__name__}")
+    model_state = _unflatten(state, refuse)["model"]
+    model_state.setdefault("material", {})
+    try:
+        model.restore(model_state)
+    except (ValueError, KeyError) as exc:   # the material's restore: its own part (rule 7)
+        raise refuse(f"the material's state: {exc}") from None
+    return dict(rows=head["rows"], schedule=Schedule(*head["schedule"]), exact=head["exact"])
+
+
+def _flatten(tree, prefix=""):
+    """(key, leaf) pairs of a nested dict, keys joined with '/'."""
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            yield from _flatten(v, f"{prefix}{k}/")
+        else:
+            yield f"{prefix}{k}", v
+
+
+def _unflatten(flat: dict, refuse) -> dict:
+    """The nested dict of :func:`_flatten`'s pairs; ``refuse(why)`` the error where keys collide."""
+    out: dict = {}
+    for key, value in flat.items():
+        *path, leaf = key.split("/")
+        node = out
+        for part in path:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise refuse(f"{key}: under a leaf")
+        if leaf in node:
+            raise refuse(f"{key}: both a leaf and a table")
+        node[leaf] = value
+    return out
 
 
 class Rewinds:

@@ -103,7 +103,8 @@ def _after_failure(out) -> str:
     if not runs:
         return "(nothing was written)"
     d = runs[-1].parent   # the run that failed: the one started last
-    if (d / "checkpoint.pkl").is_file():
+    from .checkpoint import NAME
+    if (d / NAME).is_file():
         return f"(results so far are in {d}; `python -m fvm resume {d}` continues from its last checkpoint)"
     if (d / "results.h5").is_file():
         return f"(results so far are in {d}; it failed before its first checkpoint: nothing to resume)"

@@ -1,9 +1,10 @@
 """A whole run from a validated config: build, equilibrate, shake, record, checkpoint, resume.
 
 Output directory: config.toml (the config as run), results.h5 (see fvm.io.results),
-checkpoint.pkl, zones.xdmf, final.vtu, figures/*.png, timing.json. A checkpoint is written when
-shaking starts and on the schedule (fvm.app.checkpoint); a material that loses state it can
-rebuild (rule 10: a dead DEM worker) sends the run back to the last one (``[run] max_rewinds``).
+checkpoint.npz (data, never a pickle), zones.xdmf, final.vtu, figures/*.png, timing.json. A
+checkpoint is written when shaking starts and on the schedule (fvm.app.checkpoint); a material
+that loses state it can rebuild (rule 10: a dead DEM worker) sends the run back to the last one
+(``[run] max_rewinds``).
 """
 from __future__ import annotations
 
@@ -43,10 +44,9 @@ def run(config_path, out_dir, resume: bool = False, overrides=()) -> Path:
 
 def _run(config_path, out_dir, resume, overrides, signals) -> Path:
     out = Path(out_dir)
-    results_path, checkpoint_path = out / "results.h5", out / "checkpoint.pkl"
+    results_path, checkpoint_path = out / "results.h5", out / checkpoint.NAME
     if resume:
-        if not checkpoint_path.is_file():
-            raise FileNotFoundError(f"resume: no checkpoint in {out}")
+        checkpoint.find(out)   # there, of this version (an old pickled one is refused unopened)
         c = cfgmod.load(out / "config.toml", base_dir=results_attr(results_path, "config_dir"))
     else:
         c = cfgmod.load(config_path, overrides=overrides)
@@ -57,8 +57,12 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
     model = build_model(c)
     nodes = history_nodes(model.mesh)
     if resume:
+        try:
+            state = checkpoint.load(checkpoint_path, model)
+        except BaseException:   # refused (or failed): release the workers, as a failed run does
+            model.material.close()
+            raise
         writer = ResultsWriter.reopen(results_path, nodes)
-        state = checkpoint.load(checkpoint_path, model)
         writer.truncate(state["rows"])
         schedule = state["schedule"]
         print(f"resumed at t = {model.time:.4f} s, step {model.n_steps}", file=sys.stderr)
@@ -154,8 +158,7 @@ def serve_if_worker(config_path, out_dir, resume: bool = False, overrides=()) ->
     (config, record, checkpoint on resume) so that an input error stops every rank alike."""
     out = Path(out_dir)
     if resume:
-        if not (out / "checkpoint.pkl").is_file():
-            raise FileNotFoundError(f"resume: no checkpoint in {out}")
+        checkpoint.find(out)
         c = cfgmod.load(out / "config.toml", base_dir=results_attr(out / "results.h5", "config_dir"))
     else:
         c = cfgmod.load(config_path, overrides=overrides)

@@ -168,14 +168,16 @@ class Model:
     _STATE_ARRAYS = ("x", "u", "v", "_v_previous", "acceleration", "strain", "tet_stress", "effective_stress",
                      "internal_force", "external_force", "fixed")
 
-    def state(self) -> dict:
+    def state(self, material: bool = True) -> dict:
         """Everything a continued run needs, as copies: time, step count, dt, the nodal and zone
-        arrays, pore pressure and the material's ``state()``. The boundary conditions are not in it:
-        they are rebuilt from the config (a compliant base's reactions live in external_force)."""
+        arrays, pore pressure and the material's ``state()`` (``material=False``: without it, the
+        host's part alone). The boundary conditions are not in it: they are rebuilt from the config
+        (a compliant base's reactions live in external_force)."""
         out = {key: np.array(getattr(self, key), copy=True) for key in self._STATE_ARRAYS}
         out.update(time=self.time, n_steps=self.n_steps, dt=self.dt, last_dt=self._last_dt,
-                   pore_pressure=None if self.hydro is None else self.hydro.pore_pressure.copy(),
-                   material=self.material.state())
+                   pore_pressure=None if self.hydro is None else self.hydro.pore_pressure.copy())
+        if material:
+            out["material"] = self.material.state()
         return out
 
     def restore(self, state: dict) -> None:

@@ -22,7 +22,7 @@ export OMP_NUM_THREADS=1
 export GEOMS_CACHE=${GEOMS_CACHE:-$HOME/.cache/geomultiscale/packings}   # shared by every rank and job
 export HDF5_USE_FILE_LOCKING=FALSE  # results.h5 on a network file system
 
-if [ -f "$OUT/checkpoint.pkl" ]; then
+if [ -f "$OUT/checkpoint.npz" ] || [ -f "$OUT/checkpoint.pkl" ]; then   # .pkl: an older version's, which resume refuses
     ARGS=(resume "$OUT")
 else
     ARGS=(run "$CONFIG" --out "$OUT" --set 'material.backend="mpi"')
@@ -40,6 +40,6 @@ case $CODE in
     0) echo "done: $OUT" ;;
     4) echo "stopped before the time limit (safety checkpoint): continuing in a new job"
        sbatch "$SELF" "$CONFIG" "$OUT" ;;
-    *) echo "failed with exit code $CODE; after a fix, sbatch $SELF $CONFIG $OUT continues from $OUT/checkpoint.pkl"
+    *) echo "failed with exit code $CODE; after a fix, sbatch $SELF $CONFIG $OUT continues from $OUT/checkpoint.npz"
        exit "$CODE" ;;
 esac
