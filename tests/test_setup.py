@@ -3,6 +3,7 @@ import os
 import subprocess
 import sys
 import tomllib
+from pathlib import Path
 
 from conftest import REPO
 
@@ -35,3 +36,12 @@ def test_ci_lints_with_the_projects_ruff_config_before_the_tests():
     assert {"E", "F"} <= set(config["tool"]["ruff"]["lint"]["select"])
     steps = [line.strip() for line in (REPO / ".ci/run").read_text().splitlines() if line.startswith("make")]
     assert steps == ["make lint", "make test"]
+
+
+def test_ci_and_every_test_session_start_from_an_empty_packing_cache():
+    """Issue 22: a new user has no packing cache; CI points GEOMS_CACHE at a new empty folder and
+    the suite's conftest gives every session one of its own (this one's is empty of foreign files)."""
+    ci = (REPO / ".ci/run").read_text()
+    assert "GEOMS_CACHE=$(mktemp -d)" in ci and "export GEOMS_CACHE" in ci
+    cache = Path(os.environ["GEOMS_CACHE"])
+    assert cache.name.startswith("geoms-test-cache-") or os.environ.get("GEOMS_TEST_CACHE")

@@ -36,6 +36,9 @@ GAIN_MIN = 1.0 / 64   # cyclic: least servo gain (halved on each sign-alternatin
 SECANT_MEMORY = 0.5   # cyclic: weight of the past steps in the learnt shear secant, per step
 LAG_RIDGE = 0.1       # lag servo: ridge on the lagged modulus, relative to the weighted e.e
 LAG_MIN_CONDITION = 0.1   # lag servo: least det / (a11 a22) of the fit's normal equations to use it
+UNFED_MEMORY = 0.8    # weight of the past steps in the unfed mode's response ratio, per step
+UNFED_GAIN_MAX = 8.0  # largest gain on the unfed mode's correction
+UNFED_FLOOR = 1e-4    # least predicted response of the unfed mode (/ p'0) the gain is learnt from
 COLUMNS = ("time", "eps_a", "eps_v", "gamma", "q", "p", "tau", "pore_pressure", "cycle")
 
 
@@ -131,6 +134,25 @@ def control(spec: ElementTest) -> Control:
     if spec.drainage == "isochoric":
         return Control(0.5 * e[4], np.zeros((6, 0)), np.zeros((0, 6)), d)
     return Control(0.5 * e[4], e[:, [2]], e[[2]], d)
+
+
+def learn_unfed_gain(feed: np.ndarray, predicted: np.ndarray, observed: np.ndarray, fit: np.ndarray, scale: float):
+    """The gain on the mode the servo does not feed forward (the held lateral stresses' difference):
+    the tangent from ``moduli()`` (an affine upper bound for a DEM REV) over-predicts that mode's
+    response to its own strain, so its error decays slowly; a dense 300-sphere REV past its peak
+    kept sigma_xx and sigma_yy 8 kPa apart for tens of steps at 100 kPa (issue 22). The ratio
+    rho of observed to predicted response is fitted by least squares with memory UNFED_MEMORY
+    (``fit``: [sum o.p, sum p.p]) over the steps whose predicted response exceeds UNFED_FLOOR x
+    ``scale`` (Pa; p'0): an axisymmetric continuum test has this mode at round-off only, which must
+    not be amplified (issue 12). The gain is 1 / rho within [1, UNFED_GAIN_MAX], exactly 1 for an
+    engine whose response the tangent predicts or under-predicts. -> (gain, fit)."""
+    unfed = np.eye(len(feed)) - feed
+    p, o = unfed @ predicted, unfed @ observed
+    if np.abs(p).max() > UNFED_FLOOR * scale:
+        fit = UNFED_MEMORY * fit + np.array([float(o @ p), float(p @ p)])
+    if fit[1] <= 0.0 or fit[0] >= fit[1]:
+        return 1.0, fit
+    return min(UNFED_GAIN_MAX, fit[1] / max(fit[0], fit[1] / UNFED_GAIN_MAX)), fit
 
 
 def to_voigt(t: np.ndarray) -> np.ndarray:
@@ -270,6 +292,7 @@ def run(material, spec: ElementTest, engine: str = "", progress=None) -> Element
             J_el, c_el = reduced_elastic(b)
             if reset or it == 1:
                 sec_num = sec_den = 0.0
+                unfed_gain, unfed_fit = 1.0, np.zeros(2)
                 lag_sums[:] = 0.0
                 G_lag = 0.0
                 unexplained = np.zeros(k)
@@ -289,7 +312,10 @@ def run(material, spec: ElementTest, engine: str = "", progress=None) -> Element
             pending = spec.feedforward * feed
             if lag:   # the response still to come from the last step replaces the fed-forward part
                 pending = ctl.C @ to_voigt(2.0 * G_lag * dev_prev)
-            x = np.linalg.solve(J, target - y_now - c - pending)
+            wanted = target - y_now - c - pending
+            if ctl.feed is not None:   # the unfed mode's correction, scaled up by its learnt gain
+                wanted = ctl.feed @ wanted + unfed_gain * (wanted - ctl.feed @ wanted)
+            x = np.linalg.solve(J, wanted)
         x *= gain
         de = b + ctl.A @ x
         nrm = np.linalg.norm(de)
@@ -312,6 +338,8 @@ def run(material, spec: ElementTest, engine: str = "", progress=None) -> Element
         if k:
             dy = ctl.C @ total(sig_new, u_new) - y_now
             unexplained = dy - J @ x - scale * c
+            if ctl.feed is not None:
+                unfed_gain, unfed_fit = learn_unfed_gain(ctl.feed, J @ x, dy - scale * c, unfed_fit, p0)
             if ctl.drive == 0.0:  # observed secant moduli, bounded by the elastic ones
                 K_el, G_el = (float(v[0]) for v in material.moduli())
                 ds_t = sig_new - sig
