@@ -99,7 +99,8 @@ def report(rows) -> str:
             cells.append(f"{fmt(s['p_min'])} / {fmt(s['p_at_1pct'])} / {fmt(s['p_at_5pct'])}, "
                          f"{fmt(s['eta_pt'], '.2f')}, {s['response']}")
         pk, fb = r["packing"], r["fabric"]
-        lines.append(f"| {r['zone']} ({r['sigma_v'] / 1e3:.3g} kPa), e0 {r['e0']} | {r['n']}, {r['model']} x {r['scale']:g}, "
+        lines.append(f"| {r['zone']} ({r['sigma_v'] / 1e3:.3g} kPa), e0 {r['e0']} | {r['n']}, "
+                     f"{r['model']} x {r['scale']:g}, "
                      f"{r['recipe']}, {r['boundary']}, {r['seed']} | {pk['e']:.4f} / {pk['mechanical_coordination']:.2f}"
                      f" / {fb.get('anisotropy', float('nan')):.3f} | {cells[0]} | {cells[1]} |")
     return "\n".join(lines)
