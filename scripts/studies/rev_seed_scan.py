@@ -66,7 +66,8 @@ def main(argv=None):
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "rows.jsonl"
-    done = {(r["seed"], r["csr"], r["n"]) for r in map(json.loads, path.read_text().splitlines())} if path.exists() else set()
+    rows = map(json.loads, path.read_text().splitlines()) if path.exists() else ()
+    done = {(r["seed"], r["csr"], r["n"]) for r in rows}
     todo = [(s, c) for c in a.csr for s in a.seeds if (s, c, a.n) not in done]
     with ProcessPoolExecutor(max_workers=a.jobs) as pool:
         for row in pool.map(job, *zip(*todo), [a.max_cycles] * len(todo), [a.n] * len(todo)) if todo else ():
