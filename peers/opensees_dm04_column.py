@@ -1,45 +1,58 @@
-"""OpenSees u-p column with ``ManzariDafalias`` (DM04): the column-level peer of the host (issue 23, item 6).
+"""OpenSees column with ``ManzariDafalias`` (DM04): the column-level peer of the host (issue 23, item 6).
 
 The project's column (ten 1 m zones, saturated, undrained Biot coupling with M = 2 GPa, K0 = 0.5,
 constant lateral total stress on the four sides, rigid base carrying a vertical record, Rayleigh
-damping) as a stack of ten ``brickUP`` elements (8 nodes, 3 displacements and the pore pressure
-per node, 2x2x2 Gauss points), one material per element. OpenSees conventions stay in this module:
+damping) as a stack of ten 3-D bricks, one per zone. OpenSees conventions stay in this module:
 
-- **Element.** ``brickUP`` rather than ``quadUP``: the host's column has the lateral pressure on
+- **Elements** (``Column.element``). Bricks, not quads: the host's column has the lateral pressure on
   both its x and y faces, so each zone strains like a triaxial sample (eps_xx = eps_yy free); a
-  plane-strain quad would hold eps_yy = 0 and load the soil on another stress path. No ties: the
-  four nodes of a level are free, as the host's are (its ``lateral = "pressure"``).
-- **Undrained.** Permeability 0 (exactly undrained: brickUP's permeability matrix vanishes), fluid
-  bulk argument = the Biot modulus M (brickUP's ``bulk`` is the combined modulus relating the pore
-  pressure to the volumetric strain, alpha = 1). The pore pressure is the *velocity* of DOF 4, in
-  compression positive, at the nodes; a zone's is the mean of its eight nodes.
+  plane-strain quad would hold eps_yy = 0 and load the soil on another stress path. No ties: the four
+  nodes of a level are free, as the host's are (``lateral = "pressure"``).
+
+  - ``SSPbrick`` (default): one material point per zone at the mean strain, as the host's zone (one
+    material state, fed the zone's mean strain rate), lumped mass as the host's, with the element's
+    own hourglass stabilisation. The pore fluid is undrained and zone-centred as in the host: one
+    massless ``bbarBrick`` per zone on the same nodes, elastic with bulk modulus M and a negligible
+    shear modulus, whose stress is the excess pore pressure -M tr(eps) (B-bar: the zone's mean
+    volumetric strain), i.e. dp = -M alpha d(eps_v) per zone, alpha = 1.
+  - ``bbarBrick``: the same with 2x2x2 DM04 points per zone (a check of the element formulation).
+  - ``brickUP`` (u-p, nodal pore pressure, permeability 0: exactly undrained; the fluid ``bulk``
+    argument = M): kept as a diagnostic, not the peer. Its equal-order u-p interpolation cannot hold
+    the undrained constraint zone by zone: a volumetric strain alternating from zone to zone leaves
+    the nodal pressures almost unchanged, so near the base and the surface the column's zones swell
+    and shrink against the skeleton only (elastic floor: bottom-zone strain 1.9 times the host's,
+    p' swinging 13 % instead of 2 %). Its pore pressure is the velocity of DOF 4.
 - **Excess formulation.** The hydrostatic pressure is left out of OpenSees: the body force is the
-  buoyant one, b = g (rho_sat - rho_w) / rho_sat on the saturated mass, and the lateral traction is
+  buoyant one, (rho_sat - rho_w) g, on the saturated mass rho_sat (the material's density), and the lateral traction is
   the effective K0 sigma'_v at each face's mid-depth. The host carries the hydrostatic pressure in its
   zones and in its lateral pressure; the two balance exactly there, so the dynamic problems are the
   same (the water's weight is in the host's gravity, its pressure gradient cancels it).
 - **Initial state.** Gravity (one static step) on an oedometric column: sides and pore pressures
-  held, the material in its elastic stage 0 with G0 x 1e4 (as the element peer's consolidation: the
-  strain stays below 1e-6, so the void ratio is the configured one) and nu = K0 / (1 + K0), which
+  held, the material in its elastic stage 0 with G0 x 1e6 (as the element peer's consolidation: the
+  strain stays below 1e-9, so the void ratio is the configured one) and nu = K0 / (1 + K0), which
   gives sigma'_h = K0 sigma'_v at every Gauss point. The side holds are then traded for the lateral
   tractions they carried (one more static step: nothing moves), G0 and nu are restored, stage 1 is
   set (``updateMaterialStage``; ``Elastic2Plastic`` leaves alpha on the current stress ratio, as the
-  host initialises it), a static step commits the moduli, and the pore pressures are freed. Strains
-  are measured from there.
+  host initialises it), a static step commits the moduli, and the pore pressures are freed (brickUP)
+  or the fluid bricks added (their strain is measured from the undeformed mesh: the gravity strain,
+  below 1e-9 with G0 x 1e6, gives them about 1 Pa). Strains are measured from there.
 - **Units.** OpenSees runs in kN, m, s, Mg (stress kPa), so that ManzariDafalias's low-p dilatancy
   factor (constants in kPa) acts as in the element peer (docs/opensees-peer.md); inputs and results
-  are SI. Material constants: the element peer's mapping (``opensees_dm04.params_from``), Modified
-  Euler, elastic tangent (TanType 0).
+  are SI. ``unit = 1.0`` runs it in N, m, s, kg (a diagnostic: the factor, 1 / (1 + exp(7.6349 -
+  7.2713 p)) on D below p = 0.05 p_at with p = p' + 0.01 p_at, is then 1, as in the project's
+  DM04). The material's tolerances TolF and TolR are 1e-4 Pa in either. Material constants: the
+  element peer's mapping (``opensees_dm04.params_from``), Modified Euler, elastic tangent (TanType 0).
 - **Shaking.** ``UniformExcitation`` along z with the host's prepared record (``fvm.site.column.prepare_motion``);
-  strains come from the relative displacements. Newmark average acceleration, Newton; a step that
-  does not converge is split in halves (up to 6 times).
-- **Damping.** ``rayleigh a0 0 0 a1``: brickUP applies a0 to the solid (saturated) mass only and a1
-  here to the *committed* tangent, which with TanType 0 is the elastic stiffness of the last
-  committed state: the host's Rayleigh (a0 on the nodal mass, a1 on the zone's current elastic
-  moduli, not on M), one step behind. Not ``rayleigh a0 a1 0 0`` (current tangent): brickUP's
-  ``formDampingTerms`` then calls ``getTangentStiff``, whose ``formResidAndTangent`` zeroes the
-  element's residual vector in the middle of ``getResistingForceIncInertia``, so the internal forces
-  drop out and Newton cannot converge even on an elastic column (BrickUP.cpp; checked here).
+  strains come from the relative displacements. Newmark average acceleration, Krylov-Newton to a
+  displacement increment of 1e-9 m; a step that does not converge is split in halves (up to 6 times).
+- **Damping.** ``region ... -rayleigh a0 0 0 a1`` on the soil elements only (not on the fluid's M,
+  as in the host): a0 on the (saturated) mass, a1 on the *committed* tangent, which with TanType 0
+  is the elastic stiffness of the last committed state: the host's Rayleigh (a0 on the nodal mass,
+  a1 on the zone's current elastic moduli), one step behind. Not ``a0 a1 0 0`` (current tangent):
+  brickUP's ``formDampingTerms`` then calls ``getTangentStiff``, whose ``formResidAndTangent``
+  zeroes the element's residual vector in the middle of ``getResistingForceIncInertia``, so the
+  internal forces drop out and Newton cannot converge even on an elastic column (BrickUP.cpp;
+  found here with the elastic floor).
 
 Results (:class:`ColumnResult`) are zone averages in the host's conventions: tension-positive
 strain from the element's mean displacement gradient (the host's zone strain), tension-positive
@@ -56,7 +69,6 @@ from . import opensees_dm04 as od
 from .opensees_env import opensees, quiet
 
 GRAVITY = 9.81        # m/s2, the host's (fvm.core.model.Model default)
-KPA = 1e3             # OpenSees stress unit in Pa
 _STIFF_GRAVITY = 1e6  # G0 factor during the gravity step
 _CORNERS = ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))
 # the project's p2psand.TOYOURA_DM04 in the element peer's form (od.params_from gives it; tested equal):
@@ -83,10 +95,14 @@ class Column:
     params: dict | None = None
     elastic: bool = False
     element: str = "SSPbrick"
+    unit: float = 1e3      # OpenSees stress unit (Pa): kPa (kN, m, s, Mg); 1.0 (SI) is a diagnostic
+
 
     def __post_init__(self):
         if not self.density > self.water_density > 0:
             raise ValueError(f"Column: need density > water_density > 0, got {self.density}, {self.water_density}")
+        if self.unit not in (1.0, 1e3):
+            raise ValueError(f"Column: unit must be 1e3 (kPa) or 1.0 (Pa), got {self.unit!r}")
         if self.element not in ("bbarBrick", "SSPbrick", "brickUP"):
             raise ValueError(f"Column: element must be 'bbarBrick', 'SSPbrick' or 'brickUP', got {self.element!r}")
         if not (self.zone > 0 and self.n_zones >= 1 and self.biot_modulus >= 0 and 0 < self.k0 < 1):
@@ -141,6 +157,7 @@ class ColumnResult:
     steps: int = 0
     cuts: int = 0
     iterations: int = 0
+    hourglass_stress: np.ndarray | None = None   # host only: [n, nz] largest sub-tetrahedron hourglass stress (Pa)
 
     @property
     def mean_stress(self) -> np.ndarray:
@@ -161,17 +178,18 @@ def _build(ops, c: Column):
             ops.node(_node(i, j), x * c.zone, y * c.zone, i * c.zone)
     for j in range(4):
         ops.fix(_node(0, j), 1, 1, 1, *((0,) if up else ()))
-    rho = c.density / 1e3                                  # Mg/m3
+    u = c.unit
+    rho = c.density / u                                    # Mg/m3 in kPa units
     b = -GRAVITY * (c.density - c.water_density) / c.density
     pk = c.dm04()
     for e, void in enumerate(c.void_ratios()):
         # tag G0 nu e_init Mc c lambda_c e0 ksi P_atm m h0 Ch nb A0 nd z_max cz Rho IntScheme TanType JacoType TolF TolR
         ops.nDMaterial("ManzariDafalias", e + 1, pk["G0"], pk["nu"], void, pk["M"], pk["c"], pk["lambda_c"],
-                       pk["e0"], pk["xi"], pk["p_at"] / KPA, pk["m"], pk["h0"], pk["c_h"], pk["n_b"], pk["A0"],
-                       pk["n_d"], pk["z_max"], pk["c_z"], rho, od.SCHEMES["ModifiedEuler"], 0, 1, 1e-7, 1e-7)
+                       pk["e0"], pk["xi"], pk["p_at"] / u, pk["m"], pk["h0"], pk["c_h"], pk["n_b"], pk["A0"],
+                       pk["n_d"], pk["z_max"], pk["c_z"], rho, od.SCHEMES["ModifiedEuler"], 0, 1, 1e-4 / u, 1e-4 / u)
     for e in range(c.n_zones):
         if up:
-            ops.element("brickUP", e + 1, *_brick(e), e + 1, c.biot_modulus / KPA, c.water_density / 1e3,
+            ops.element("brickUP", e + 1, *_brick(e), e + 1, c.biot_modulus / u, c.water_density / u,
                         0.0, 0.0, 0.0, 0.0, 0.0, b)
         else:
             ops.element(c.element, e + 1, *_brick(e), e + 1, 0.0, 0.0, b * rho)
@@ -190,7 +208,7 @@ def _add_fluid(ops, c: Column):
     same nodes, elastic with bulk modulus M and a shear modulus 1e-7 M / 3 (negligible: 0.2 kPa at
     M = 2 GPa), so that its stress is -M tr(eps) I, with tr(eps) the zone's mean volumetric strain
     (B-bar): the excess pore pressure M alpha (-d eps_v) per zone, as the host's."""
-    young = 3 * c.biot_modulus / KPA * (1 - 2 * _FLUID_NU)
+    young = 3 * c.biot_modulus / c.unit * (1 - 2 * _FLUID_NU)
     ops.nDMaterial("ElasticIsotropic", _FLUID, young, _FLUID_NU, 0.0)
     for e in range(c.n_zones):
         ops.element("bbarBrick", _FLUID + e + 1, *_brick(e), _FLUID)
@@ -202,7 +220,7 @@ def _lateral_loads(ops, c: Column):
     ops.timeSeries("Constant", 1)
     ops.pattern("Plain", 1, 1)
     up = c.element == "brickUP"
-    sh = c.k0 * c.vertical_effective_stress(c.zone_depths()) / KPA * c.zone * c.zone / 4.0   # kN per node per face
+    sh = c.k0 * c.vertical_effective_stress(c.zone_depths()) / c.unit * c.zone * c.zone / 4.0   # per node per face
     for i in range(1, c.n_zones + 1):
         f = sh[i - 1] + (sh[i] if i < c.n_zones else 0.0)
         for j, (x, y) in enumerate(_CORNERS):
@@ -264,20 +282,20 @@ def _set_elastic(ops, c: Column, g0, nu: float, stage: int):
 def _state(ops, c: Column):
     """(displacement [levels, 4, 3] m, effective stress [nz, 3, 3] Pa tension +, pore pressure [nz] Pa)."""
     u = np.array([[ops.nodeDisp(_node(i, j))[:3] for j in range(4)] for i in range(c.n_zones + 1)])
-    stress = np.array([_mean_stress(ops, e + 1) for e in range(c.n_zones)])
+    stress = np.array([_mean_stress(ops, e + 1, c.unit) for e in range(c.n_zones)])
     if c.element == "brickUP":
         p_nodes = np.array([[ops.nodeVel(_node(i, j), 4) for j in range(4)] for i in range(c.n_zones + 1)])
-        pore = 0.5 * (p_nodes[:-1].mean(1) + p_nodes[1:].mean(1)) * KPA
+        pore = 0.5 * (p_nodes[:-1].mean(1) + p_nodes[1:].mean(1)) * c.unit
     elif ops.getEleTags().__contains__(_FLUID + 1):
-        pore = np.array([-np.trace(_mean_stress(ops, _FLUID + e + 1)) / 3 for e in range(c.n_zones)])
+        pore = np.array([-np.trace(_mean_stress(ops, _FLUID + e + 1, c.unit)) / 3 for e in range(c.n_zones)])
     else:
         pore = np.zeros(c.n_zones)
     return u, stress, pore
 
 
-def _mean_stress(ops, ele: int) -> np.ndarray:
+def _mean_stress(ops, ele: int, unit: float) -> np.ndarray:
     """The Gauss-point mean stress of an element [3, 3] (Pa, tension +)."""
-    s = np.asarray(ops.eleResponse(ele, "stresses"), float).reshape(-1, 6).mean(0) * KPA
+    s = np.asarray(ops.eleResponse(ele, "stresses"), float).reshape(-1, 6).mean(0) * unit
     return np.array([[s[0], s[3], s[5]], [s[3], s[1], s[4]], [s[5], s[4], s[2]]])   # 11 22 33 12 23 13
 
 
@@ -413,31 +431,41 @@ def parse_config(text: str):
     return config.parse(tomllib.loads(text))
 
 
-def host_column(cfg, material=None, every: int = 1) -> ColumnResult:
+def host_column(cfg, material=None, every: int = 1, hourglass: bool = True) -> ColumnResult:
     """Run the host's column of a parsed config (``material``: a stand-in for the engine's, e.g. the
     elastic floor's ``LinearElastic``): geostatic equilibrium, then the motion to the config's
     duration (default: the motion's); zone strain, effective stress and excess pore pressure every
-    ``every`` steps at the state time."""
+    ``every`` steps at the state time, and ``hourglass_stress`` [n, nz], the largest |component| of
+    the zone's sub-tetrahedra's hourglass stresses (``Model.tet_stress``, Pa). ``hourglass=False``
+    runs the host without them (a diagnostic: the zones' sub-zone modes are then free)."""
     from fvm.app.run import DT_REFRESH_STEPS
     from fvm.site.column import attach_base_motion, build_model, prepare_motion
     start = _time.perf_counter()
     model = build_model(cfg, material=material)
+    model.hourglass = hourglass
     model.solve_equilibrium(cfg.equilibrium.ratio, cfg.equilibrium.max_steps)
     motion = prepare_motion(cfg)
     attach_base_motion(model, motion, cfg)
     until = motion.duration if cfg.duration is None else min(cfg.duration, motion.duration)
     p0 = model.pore_pressure().copy()
-    rows = [(0.0, model.strain.copy(), model.effective_stress.copy(), model.pore_pressure() - p0)]
+    tets = np.argsort(model.mesh.tet_zone, kind="stable")
+    bounds = np.searchsorted(model.mesh.tet_zone[tets], np.arange(model.mesh.n_zones))
+
+    def row(m):
+        hg = np.maximum.reduceat(np.abs(m.tet_stress[tets]).reshape(len(tets), 9).max(1), bounds)
+        return m.state_time(), m.strain.copy(), m.effective_stress.copy(), m.pore_pressure() - p0, hg
+
+    rows = [row(model)]
 
     def record(m):
         if m.n_steps % every == 0:
-            rows.append((m.state_time(), m.strain.copy(), m.effective_stress.copy(), m.pore_pressure() - p0))
+            rows.append(row(m))
 
     model.run(until, record, dt_refresh=DT_REFRESH_STEPS)
-    time, strain, stress, pore = (np.array(a) for a in zip(*rows))
+    time, strain, stress, pore, hg = (np.array(a) for a in zip(*rows))
     surface = float(model.mesh.nodes[:, 2].max())
     return ColumnResult(time, strain, stress, pore, surface - model.mesh.zone_centroids()[:, 2],
-                        _time.perf_counter() - start, model.n_steps)
+                        _time.perf_counter() - start, model.n_steps, hourglass_stress=hg)
 
 
 # -- measures -----------------------------------------------------------------------------------------
@@ -453,8 +481,9 @@ def shear_strain(r: ColumnResult) -> np.ndarray:
     """gamma [n, nz]: the largest engineering shear strain, eps_max - eps_min (principal values);
     |eps_zz - eps_xx| for this column's axisymmetric strain (the measure the issue quotes: 1.5 eps_a
     at constant volume)."""
-    w = np.linalg.eigvalsh(r.strain)
-    return w[..., -1] - w[..., 0]
+    strain = np.where(np.isfinite(r.strain), r.strain, 0.0)
+    w = np.linalg.eigvalsh(strain)
+    return np.where(np.isfinite(r.strain).all((-2, -1)), w[..., -1] - w[..., 0], np.nan)
 
 
 def on_grid(r: ColumnResult, grid) -> dict:

@@ -74,17 +74,24 @@ def run_case(name, cache: Path, fresh: bool) -> dict:
         "peer": lambda: oc.vertical_shaking(c, motion.time, motion.acc, DT, until, every=1),
         "peer_half": lambda: oc.vertical_shaking(c, motion.time, motion.acc, DT / 2, until, every=2),
     }
-    if name == "loose10":
-        jobs["p2psand"] = lambda: oc.host_column(cfgmod.load(P2PSAND_DR25, overrides=["run.duration=10"]))
+    if name == "loose10":   # the P2PSand column of the issue; both hosts also without their hourglass stresses
+        p2p = cfgmod.load(P2PSAND_DR25, overrides=["run.duration=10"])
+        jobs["p2psand"] = lambda: oc.host_column(p2p)
+        jobs["p2psand_half"] = lambda: oc.host_column(cfgmod.load(
+            P2PSAND_DR25, overrides=["run.duration=10", "run.time_step_safety=0.45"]))
+        jobs["p2psand_no_hourglass"] = lambda: oc.host_column(p2p, hourglass=False)
+        jobs["host_no_hourglass"] = lambda: oc.host_column(cfg, hourglass=False)
     out = {}
     for key, job in jobs.items():
         path = cache / f"{name}_{key}.npz"
         if path.is_file() and not fresh:
             d = np.load(path)
-            out[key] = oc.ColumnResult(*(d[f] for f in FIELDS), d["depth"], float(d["wall"]))
+            out[key] = oc.ColumnResult(*(d[f] for f in FIELDS), d["depth"], float(d["wall"]),
+                                       hourglass_stress=d["hourglass_stress"] if "hourglass_stress" in d else None)
         else:
             r = job()
-            np.savez_compressed(path, depth=r.depth, wall=r.wall, **{f: getattr(r, f) for f in FIELDS})
+            extra = {} if r.hourglass_stress is None else {"hourglass_stress": r.hourglass_stress}
+            np.savez_compressed(path, depth=r.depth, wall=r.wall, **extra, **{f: getattr(r, f) for f in FIELDS})
             out[key] = r
         print(f"{name} {key}: {out[key].wall:.1f} s", file=sys.stderr, flush=True)
     return out
@@ -100,11 +107,20 @@ def numbers(runs: dict) -> dict:
            "host_dt_vs_half": rounded(oc.compare(runs["host_half"], runs["host"])),
            "opensees_half_vs_host_half": rounded(oc.compare(runs["host_half"], runs["peer_half"])),
            "wall_s": {k: round(r.wall, 1) for k, r in runs.items()}}
-    out["profile"] = {k: {"depth": [round(d, 2) for d in r.depth],
-                          "eps_a_max": [round(float(v), 5) for v in np.abs(oc.axial_strain(r)).max(0)],
-                          "gamma_max": [round(float(v), 5) for v in oc.shear_strain(r).max(0)],
-                          "p_min_ratio": [round(float(v), 4) for v in (r.mean_stress / r.mean_stress[0]).min(0)]}
-                      for k, r in runs.items()}
+    out["profile"] = {k: profile(r) for k, r in runs.items()}
+    return out
+
+
+def profile(r) -> dict:
+    """Per zone (bottom first): depth, max |eps_a|, max gamma, min p'/p'0 and (host) the largest
+    hourglass stress over p'0."""
+    p0 = r.mean_stress[0]
+    out = {"depth": [round(d, 2) for d in r.depth],
+           "eps_a_max": [round(float(v), 5) for v in np.abs(oc.axial_strain(r)).max(0)],
+           "gamma_max": [round(float(v), 5) for v in oc.shear_strain(r).max(0)],
+           "p_min_ratio": [round(float(v), 4) for v in (r.mean_stress / p0).min(0)]}
+    if r.hourglass_stress is not None:
+        out["hourglass_over_p0"] = [round(float(v), 3) for v in r.hourglass_stress.max(0) / p0]
     return out
 
 
@@ -133,9 +149,14 @@ def plot_histories(name, runs: dict, out: Path):
 def plot_profiles(result: dict, out: Path):
     prof = result["loose10"]["profile"]
     fig, axes = plt.subplots(1, 3, figsize=(12, 5), sharey=True)
-    styles = {"p2psand": ("k", "s-", "host, P2PSand (Dr 0.25)"), "host": ("C0", "o-", "host, DM04 (e 0.90)"),
+    styles = {"p2psand": ("k", "s-", "host, P2PSand (Dr 0.25)"),
+              "p2psand_no_hourglass": ("0.6", "s:", "host, P2PSand, no hourglass stresses"),
+              "host": ("C0", "o-", "host, DM04 (e 0.90)"),
+              "host_no_hourglass": ("C0", "o:", "host, DM04, no hourglass stresses"),
               "peer": ("C1", "^--", "OpenSees, DM04 (e 0.90)")}
     for key, (color, mk, label) in styles.items():
+        if key not in prof:
+            continue
         p = prof[key]
         depth = np.array(p["depth"])
         axes[0].plot(100 * np.array(p["eps_a_max"]), depth, mk, color=color, label=label)
