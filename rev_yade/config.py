@@ -75,6 +75,13 @@ class RevConfig:
         d = self.cache_dir or os.environ.get("GEOMS_CACHE") or Path.home() / ".cache/geomultiscale/packings"
         return Path(d)
 
+    @staticmethod
+    def library_path() -> Path:
+        """The packings shipped with the code, read-only (``<key>.scene.gz``): ``packings/`` under the
+        data root ($GEOMS_DATA, else the repository's data/, as fvm.io.data)."""
+        root = os.environ.get("GEOMS_DATA")
+        return (Path(root).expanduser() if root else Path(__file__).resolve().parents[1] / "data") / "packings"
+
     def packing_key(self, goal: np.ndarray, e0: float, seed: int) -> str:
         """Hash of everything that defines a prepared packing (not damping: applied at load).
 

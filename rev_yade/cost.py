@@ -179,23 +179,22 @@ class RevCost:
     def initialize(self, stress, void_ratio=None, relative_density=None, seed=None, **zone_data):
         from fvm.material import check_stress
 
-        from .packing import check_goal
+        from .packing import check_goal, find
         stress = check_stress(stress, "RevCost.initialize")
         nz = len(stress)
         e0 = zone_void_ratios(nz, void_ratio, relative_density, "RevCost.initialize")
         seeds = np.broadcast_to(np.asarray(self.cfg.seed if seed is None else seed, int), (nz,))
         self.nz, self._stress = nz, stress.copy()
         self.zones = deal(-np.trace(stress, axis1=1, axis2=2), self.n_workers)
-        cache = self.cfg.cache_path()
         self.rows = []
         for z in range(nz):
             goal = check_goal(self.cfg, stress[z])
             p = float(-np.trace(goal) / 3)
             key = self.cfg.packing_key(goal, float(e0[z]), int(seeds[z]))
-            scene = cache / f"{key}.scene"
-            row = dict(zone=z, p_Pa=p, e0=float(e0[z]), key=key, cached=scene.is_file())
-            if row["cached"]:
-                row.update(self._from_scene(scene))
+            found = find(self.cfg, key)
+            row = dict(zone=z, p_Pa=p, e0=float(e0[z]), key=key, cached=found is not None)
+            if found is not None:
+                row.update(self._from_scene(found[0]))
             else:
                 zc = coordination_law(p, self.law)
                 row.update(dt_crit=dt_crit_law(self.cfg), coordination=zc, K=self.law["kK"] * self.cfg.e_mod * zc,
@@ -203,12 +202,12 @@ class RevCost:
                            prep_s=prep_seconds(self.cfg.n_particles, p, self.law))
             self.rows.append(row)
 
-    def _from_scene(self, path: Path) -> dict:
-        """dt_crit, coordination and affine moduli of a cached packing (YADE loads it here), as
-        the worker's `Rev` has them after its load; with ``sample``, its CPU seconds per DEM step
+    def _from_scene(self, data: bytes) -> dict:
+        """dt_crit, coordination and affine moduli of a cached packing (YADE loads its bytes here),
+        as the worker's `Rev` has them after its load; with ``sample``, its CPU seconds per DEM step
         timed here (`sample_step_seconds`) replace the law's."""
         from .scene import Rev
-        rev = Rev.from_bytes(self.cfg, path.read_bytes(), damping=self.cfg.damping)
+        rev = Rev.from_bytes(self.cfg, data, damping=self.cfg.damping)
         k, g = rev.moduli()   # what the pool reports (walls: boosted)
         out = dict(dt_crit=float(rev.meta["dt_crit"]), coordination=float(rev.measure()["coordination"]),
                    K=float(k), G=float(g), source="cached packing", prep_s=0.0)

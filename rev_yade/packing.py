@@ -14,6 +14,7 @@ collapsed in the column at rest, top zone first (docs/rev_yade.md, issue 14).
 """
 from __future__ import annotations
 
+import gzip
 import json
 import os
 import socket
@@ -253,8 +254,8 @@ def _prepare(cfg: RevConfig, goal: np.ndarray, e0: float, seed: int, iso: np.nda
     if log and abs(e_settled - e0) > cfg.e_tol:   # a fragile packing that collapsed while settling
         log(f"  warning: e {e_settled:.4f} after settling, {e_settled - e0:+.4f} off e0 = {e0} (e_tol {cfg.e_tol})")
     rev.newton.damping = cfg.damping
-    rev.meta.update(mu_c=mu_c, e=e_settled, compaction_stress=np.diag(iso).tolist(), goal=goal.tolist(),
-                    settle_rounds=rounds, settle_error=settle_error,
+    rev.meta.update(e0=float(e0), seed=int(seed), mu_c=mu_c, e=e_settled, compaction_stress=np.diag(iso).tolist(),
+                    goal=goal.tolist(), settle_rounds=rounds, settle_error=settle_error,
                     stress=rev.servo_stress().tolist(), cloud_seed=cloud_seed, prep_seconds=time.time() - t0, trials=tried)
     return rev
 
@@ -298,9 +299,14 @@ def load_or_prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, lo
     goal = check_goal(cfg, stress)
     key = cfg.packing_key(goal, e0, seed)
     d = cfg.cache_path()
-    f = d / f"{key}.scene"
-    if f.exists():
-        rev = Rev.from_bytes(cfg, f.read_bytes(), damping=cfg.damping)
+    found = find(cfg, key)
+    if found is not None:
+        data, where = found
+        if where == "library":   # seeds the cache, so later loads (other ranks, jobs) read it there
+            publish(d, key, data, (cfg.library_path() / f"{key}.json").read_text())
+            if log:
+                log(f"  shipped packing {key} (data/packings) copied into the cache")
+        rev = Rev.from_bytes(cfg, data, damping=cfg.damping)
         rev.meta["identity"] = identity(rev, key)
         return rev, True
     rev = prepare(cfg, goal, e0, seed, log)
@@ -314,6 +320,18 @@ def load_or_prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, lo
     rev.load_bytes(cached, damping=cfg.damping)
     rev.meta["identity"] = identity(rev, key)
     return rev, False
+
+
+def find(cfg: RevConfig, key: str) -> tuple[bytes, str] | None:
+    """The packing ``key``'s scene bytes and where they were found: the cache ('cache') or the
+    packings shipped with the code ('library', `RevConfig.library_path`); None if neither has it."""
+    f = cfg.cache_path() / f"{key}.scene"
+    if f.exists():
+        return f.read_bytes(), "cache"
+    shipped = cfg.library_path() / f"{key}.scene.gz"
+    if shipped.exists():
+        return gzip.decompress(shipped.read_bytes()), "library"
+    return None
 
 
 def publish(d: Path, key: str, data: bytes, meta: str) -> bytes:
