@@ -40,6 +40,7 @@ class RevConfig:
     prep_strain_step: float = 2e-5  # max strain per DEM step while compacting
     compaction: str = "k0"          # under the goal's stress ratio, or 'isotropic' (packing.compact)
     compaction_rolling: str = "scaled"  # rolling friction while compacting: mu_r mu_c/mu, 'zero' or 'full' (mu_r)
+    preshear: int = 0               # drained unload-reload cycles goal -> isotropic (same p) -> goal after consolidation
     prep_max_steps: int | None = None  # per servo stage; None: 60000 (N/300)^(1/3)
     cache_dir: str | None = None    # default $GEOMS_CACHE or ~/.cache/geomultiscale/packings
 
@@ -54,6 +55,7 @@ class RevConfig:
             ("prep_max_steps", self.prep_max_steps is None or self.prep_max_steps > 0),
             ("compaction", self.compaction in ("isotropic", "k0")),
             ("compaction_rolling", self.compaction_rolling in ("scaled", "zero", "full")),
+            ("preshear", self.preshear >= 0),
         ]
         for name, ok in checks:
             if not ok:
@@ -85,7 +87,8 @@ class RevConfig:
     def packing_key(self, goal: np.ndarray, e0: float, seed: int) -> str:
         """Hash of everything that defines a prepared packing (not damping: applied at load).
 
-        goal: the 3x3 goal stress (Pa, tension-positive)."""
+        goal: the 3x3 goal stress (Pa, tension-positive); -0.0 and 0.0 are one key (+ 0.0: the two
+        spellings of an isotropic goal, np.diag and -p * np.eye(3), prepared it twice)."""
         goal = np.asarray(goal, float)
         if goal.shape != (3, 3):
             raise ValueError(f"packing_key: goal must be a 3x3 stress tensor, got shape {goal.shape}")
@@ -94,13 +97,15 @@ class RevConfig:
         fields = dict(v=CACHE_VERSION[self.boundary], n=self.n_particles, d=[float(x) for x in d], p=[float(x) for x in p],
                       rho=self.density, E=self.e_mod, knks=self.kn_ks, mu=self.mu, mur=self.mu_r,
                       b=self.boundary, seed=int(seed), e0=round(float(e0), 6),
-                      s=[round(float(x), 3) for x in upper], etol=self.e_tol, stol=self.stress_tol,
+                      s=[round(float(x), 3) + 0.0 for x in upper], etol=self.e_tol, stol=self.stress_tol,
                       dts=self.dt_safety, pss=self.prep_strain_step)
         anisotropic = np.ptp(upper[[0, 3, 5]]) > 0 or np.abs(upper[[1, 2, 4]]).max() > 0
         if self.compaction != "isotropic" and anisotropic:   # isotropic goals: one packing either way
             fields["comp"] = self.compaction
         if self.compaction_rolling != "scaled":
             fields["roll"] = self.compaction_rolling
+        if self.preshear:
+            fields["pre"] = int(self.preshear)
         return hashlib.sha1(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:20]
 
     def to_dict(self) -> dict:

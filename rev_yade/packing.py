@@ -107,6 +107,18 @@ def compact(rev: Rev, cfg: RevConfig, mu_c: float, target: np.ndarray, ptol: flo
     return _void_ratio(rev)
 
 
+def preshear(rev: Rev, cfg: RevConfig, goal: np.ndarray, ptol: float, budget: int) -> None:
+    """``cfg.preshear`` drained unload-reload cycles of the consolidated REV: to the isotropic stress
+    of the goal's mean and back to the goal (stress-driven, at the preparation's servo rates). A
+    network compacted under its K0 deviator has met only that loading; its first unloading in a
+    column (a P-wave's extension half) rearranges it. The cycles let it meet that path drained,
+    as a deposit does under the small stress changes of its history."""
+    p = -np.trace(goal) / 3
+    for k in range(cfg.preshear):
+        rev.servo(-p * np.eye(3), ptol, budget, what=f"pre-shear {k + 1}: unloading to isotropic")
+        rev.servo(goal, ptol, budget, what=f"pre-shear {k + 1}: reloading")
+
+
 def void_ratio_limits(cfg: RevConfig, p: float, seeds=(1, 2, 3)) -> dict:
     """The REVs' own void-ratio range at mean stress p (Pa, compression-positive): e_min from
     frictionless compaction (mu_c = 0), e_max from compaction at the highest friction the
@@ -180,6 +192,7 @@ def _prepare(cfg: RevConfig, goal: np.ndarray, e0: float, seed: int, iso: np.nda
         try:
             compact(rev, cfg, mu_c, iso, ptol, budget)
             rev.servo(goal, ptol, budget, what=f"consolidation (mu_c {mu_c:.3f})")
+            preshear(rev, cfg, goal, ptol, budget)
         except RuntimeError as exc:
             ok = False
             failures.append(str(exc))

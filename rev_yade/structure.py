@@ -91,10 +91,13 @@ def contact_normals(rev) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     rev.activate()
     O = yadeenv.load().O
     spheres = set(rev.sphere_ids.tolist())
-    rows = [(*i.geom.normal, i.phys.normalForce.norm(), i.geom.refR1 + i.geom.refR2 - i.geom.penetrationDepth)
-            for i in O.interactions if i.isReal and i.id1 in spheres and i.id2 in spheres]
-    rows = np.array([r for r in rows if r[3] > 0], float).reshape(-1, 5)
-    return rows[:, :3], rows[:, 3], rows[:, 4]
+    h = np.array(O.cell.hSize) if O.periodic else np.zeros((3, 3))
+    rows = [(*i.geom.normal, i.phys.normalForce.norm(), *(O.bodies[i.id2].state.pos - O.bodies[i.id1].state.pos),
+             *i.cellDist) for i in O.interactions if i.isReal and i.id1 in spheres and i.id2 in spheres]
+    rows = np.array([r for r in rows if r[3] > 0], float).reshape(-1, 10)
+    # branch vector x2 - x1 + H cellDist (penetrationDepth is unset until a scene's first step)
+    branch = rows[:, 4:7] + rows[:, 7:10] @ h.T
+    return rows[:, :3], rows[:, 3], np.linalg.norm(branch, axis=1)
 
 
 def fabric(rev) -> dict:

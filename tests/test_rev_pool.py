@@ -233,3 +233,9 @@ def test_deal_gives_every_zone_once_and_evens_a_depth_graded_cost():
     loads = [cost[z].sum() for z in zones]
     round_robin = [cost[0::2].sum(), cost[1::2].sum()]
     assert abs(loads[0] - loads[1]) < 0.5 * abs(round_robin[0] - round_robin[1])
+
+
+def test_an_isotropic_goal_has_one_key_however_it_is_spelled():
+    """np.diag([-p] * 3) has +0.0 off the diagonal, -p * np.eye(3) has -0.0: one packing, one key."""
+    cfg = RevConfig(n_particles=300, model=1, scale=10.0)
+    assert cfg.packing_key(np.diag([-60e3] * 3), 0.7, 1) == cfg.packing_key(-60e3 * np.eye(3), 0.7, 1)

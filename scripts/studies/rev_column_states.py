@@ -52,20 +52,21 @@ def _ratio(v, p0):
     return None if v is None else v / p0
 
 
-def job(n, model, scale, recipe, boundary, seed, zone, e0, inertial, damping):
+def job(n, model, scale, recipe, boundary, seed, zone, e0, inertial, damping, preshear=0):
     from rev_yade import Pool
     from rev_yade.config import RevConfig
     from rev_yade.packing import load_or_prepare
     from rev_yade.structure import fabric
     t0 = time.time()
     cfg = RevConfig(n_particles=n, model=model, scale=scale, seed=seed, compaction=recipe, boundary=boundary,
-                    damping=damping)
+                    damping=damping, preshear=preshear)
     sigma_v = GAMMA_BUOYANT * ZONE_DEPTH[zone]
     p0 = sigma_v * 2 / 3
     goal = np.diag([-0.5 * sigma_v, -0.5 * sigma_v, -sigma_v])
     rev, _ = load_or_prepare(cfg, goal, e0, seed)
     row = dict(n=n, model=model, scale=scale, recipe=recipe, boundary=boundary, seed=seed, zone=zone, e0=e0,
-               sigma_v=sigma_v, inertial_number=inertial, damping=damping, packing=rev.meta["identity"],
+               sigma_v=sigma_v, inertial_number=inertial, damping=damping, preshear=preshear,
+               packing=rev.meta["identity"],
                fabric=fabric(rev))
     rate = inertial * math.sqrt(p0 / cfg.density) / cfg.d50
     increment = 2.5e-5
@@ -79,9 +80,21 @@ def job(n, model, scale, recipe, boundary, seed, zone, e0, inertial, damping):
     return row
 
 
+def packing_fabric(row) -> dict:
+    """The fabric of a row's packing, loaded from the cache by its key."""
+    from rev_yade.config import RevConfig
+    from rev_yade.packing import find
+    from rev_yade.scene import Rev
+    from rev_yade.structure import fabric
+    cfg = RevConfig(n_particles=row["n"], model=row["model"], scale=row["scale"], seed=row["seed"],
+                    compaction=row["recipe"], boundary=row["boundary"], damping=row["damping"],
+                    preshear=row.get("preshear", 0))
+    return fabric(Rev.from_bytes(cfg, find(cfg, row["packing"]["key"])[0]))
+
+
 def key(row) -> tuple:
-    return tuple(row[k] for k in ("n", "model", "scale", "recipe", "boundary", "seed", "zone", "e0",
-                                  "inertial_number", "damping"))
+    return tuple(row.get(k, 0) for k in ("n", "model", "scale", "recipe", "boundary", "seed", "zone", "e0",
+                                         "inertial_number", "damping", "preshear"))
 
 
 def fmt(v, spec=".3f"):
@@ -101,7 +114,8 @@ def report(rows) -> str:
         pk, fb = r["packing"], r["fabric"]
         lines.append(f"| {r['zone']} ({r['sigma_v'] / 1e3:.3g} kPa), e0 {r['e0']} | {r['n']}, "
                      f"{r['model']} x {r['scale']:g}, "
-                     f"{r['recipe']}, {r['boundary']}, {r['seed']} | {pk['e']:.4f} / {pk['mechanical_coordination']:.2f}"
+                     f"{r['recipe']}{' + %d pre-shear' % r['preshear'] if r.get('preshear') else ''}, {r['boundary']}, "
+                     f"{r['seed']} | {pk['e']:.4f} / {pk['mechanical_coordination']:.2f}"
                      f" / {fb.get('anisotropy', float('nan')):.3f} | {cells[0]} | {cells[1]} |")
     return "\n".join(lines)
 
@@ -118,19 +132,24 @@ def main(argv=None):
     ap.add_argument("--e0", type=float, nargs="+", default=[0.76])
     ap.add_argument("--inertial-number", type=float, default=1e-3)
     ap.add_argument("--damping", type=float, default=0.6)
+    ap.add_argument("--preshear", type=int, nargs="+", default=[0], help="RevConfig.preshear cycles")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", default="runs/column_states")
     ap.add_argument("--report", action="store_true")
+    ap.add_argument("--refabric", action="store_true", help="recompute every row's fabric from its cached packing")
     a = ap.parse_args(argv)
     path = pathlib.Path(a.out) / "rows.jsonl"
     rows = [json.loads(x) for x in path.read_text().splitlines()] if path.exists() else []
     if a.report:
         print(report(rows))
         return
+    if a.refabric:
+        path.write_text("".join(json.dumps(dict(r, fabric=packing_fabric(r))) + "\n" for r in rows))
+        return
     path.parent.mkdir(parents=True, exist_ok=True)
     done = {key(r) for r in rows}
     todo = [c for c in itertools.product(a.n, [a.model], a.scale, a.recipe, a.boundary, a.seeds, a.zones, a.e0,
-                                         [a.inertial_number], [a.damping]) if c not in done]
+                                         [a.inertial_number], [a.damping], a.preshear) if c not in done]
     print(f"{len(todo)} jobs ({len(done)} done)", flush=True)
     with ProcessPoolExecutor(max_workers=a.jobs) as pool:
         for row in pool.map(job, *zip(*todo)) if todo else ():
