@@ -39,12 +39,14 @@ class RevConfig:
     dt_safety: float = 1.0          # dt_dem <= dt_safety * PWaveTimeStep (0.36 of the stiffness limit)
     prep_strain_step: float = 2e-5  # max strain per DEM step while compacting
     compaction: str = "k0"          # under the goal's stress ratio, or 'isotropic' (packing.compact)
-    compaction_rolling: str = "scaled"  # rolling friction while compacting: mu_r mu_c/mu, 'zero' or 'full' (mu_r)
+    compaction_rolling: str = "scaled"  # rolling friction while compacting: mu_r mu_c/mu, 'zero', 'full' (mu_r) or a number
     preshear: int = 0               # drained unload-reload cycles goal -> isotropic (same p) -> goal after consolidation
     prep_max_steps: int | None = None  # per servo stage; None: 60000 (N/300)^(1/3)
     cache_dir: str | None = None    # default $GEOMS_CACHE or ~/.cache/geomultiscale/packings
 
     def __post_init__(self):
+        if self.compaction_rolling not in ("scaled", "zero", "full") and _nonnegative(self.compaction_rolling):
+            object.__setattr__(self, "compaction_rolling", repr(float(self.compaction_rolling)))   # one key
         checks = [
             ("n_particles", self.n_particles >= 2), ("model", self.model in (1, 2)),
             ("scale", self.scale > 0), ("density", self.density > 0), ("e_mod", self.e_mod > 0),
@@ -54,7 +56,7 @@ class RevConfig:
             ("dt_safety", 0 < self.dt_safety <= 1), ("prep_strain_step", self.prep_strain_step > 0),
             ("prep_max_steps", self.prep_max_steps is None or self.prep_max_steps > 0),
             ("compaction", self.compaction in ("isotropic", "k0")),
-            ("compaction_rolling", self.compaction_rolling in ("scaled", "zero", "full")),
+            ("compaction_rolling", self.compaction_rolling in ("scaled", "zero", "full") or _nonnegative(self.compaction_rolling)),
             ("preshear", self.preshear >= 0),
         ]
         for name, ok in checks:
@@ -110,6 +112,13 @@ class RevConfig:
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+
+def _nonnegative(text: str) -> bool:
+    try:
+        return float(text) >= 0
+    except (TypeError, ValueError):
+        return False
 
 
 def young_from_emod(e_mod: float) -> float:

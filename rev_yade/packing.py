@@ -99,7 +99,8 @@ def compact(rev: Rev, cfg: RevConfig, mu_c: float, target: np.ndarray, ptol: flo
     target), or the whole tensor ('k0': the packing forms under the goal's stress ratio, as a
     deposit does); then restore mu and mu_r. -> void ratio."""
     rolling = {"scaled": cfg.mu_r * mu_c / cfg.mu if cfg.mu > 0 else 0.0, "zero": 0.0, "full": cfg.mu_r}
-    rev.set_friction(mu_c, rolling[cfg.compaction_rolling])
+    named = cfg.compaction_rolling in rolling
+    rev.set_friction(mu_c, rolling[cfg.compaction_rolling] if named else float(cfg.compaction_rolling))
     isotropic = cfg.compaction == "isotropic" or np.allclose(target, np.trace(target) / 3 * np.eye(3))
     rev.servo(target, ptol, budget, mean_only=isotropic, boost_max=1e4,
               what=f"compaction (mu_c {mu_c:.3f}, {cfg.compaction})")
