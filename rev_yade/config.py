@@ -18,6 +18,7 @@ from . import psd
 # bump when preparation changes what a packing is (per boundary kind: 11 = wall servo gauged on the
 # wall contacts, periodic packings unchanged; 12 = compaction recipe in the key, PackingFlows check)
 CACHE_VERSION = {"periodic": 12, "walls": 12}
+ROLLING = ("scaled", "zero", "full")   # named rolling frictions while compacting (packing.compact)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,7 +46,7 @@ class RevConfig:
     cache_dir: str | None = None    # default $GEOMS_CACHE or ~/.cache/geomultiscale/packings
 
     def __post_init__(self):
-        if self.compaction_rolling not in ("scaled", "zero", "full") and _nonnegative(self.compaction_rolling):
+        if self.compaction_rolling not in ROLLING and _nonnegative(self.compaction_rolling):
             object.__setattr__(self, "compaction_rolling", repr(float(self.compaction_rolling)))   # one key
         checks = [
             ("n_particles", self.n_particles >= 2), ("model", self.model in (1, 2)),
@@ -56,7 +57,7 @@ class RevConfig:
             ("dt_safety", 0 < self.dt_safety <= 1), ("prep_strain_step", self.prep_strain_step > 0),
             ("prep_max_steps", self.prep_max_steps is None or self.prep_max_steps > 0),
             ("compaction", self.compaction in ("isotropic", "k0")),
-            ("compaction_rolling", self.compaction_rolling in ("scaled", "zero", "full") or _nonnegative(self.compaction_rolling)),
+            ("compaction_rolling", self.compaction_rolling in ROLLING or _nonnegative(self.compaction_rolling)),
             ("preshear", self.preshear >= 0),
         ]
         for name, ok in checks:

@@ -28,7 +28,9 @@ from rev_yade.config import RevConfig
 HEADER = """# Packings shipped with the code
 
 Read by `rev_yade.packing.find` after the cache (and copied into it). Each was prepared from an
-empty cache by the commit named (`+dirty`: with uncommitted changes that did not touch the preparation; the reference packing of `tests/test_packing_fingerprint.py` pins it), with the command of `scripts/ship_packings.py`;
+empty cache by the commit named (`+dirty`: with uncommitted changes that did not touch the
+preparation; the reference packing of `tests/test_packing_fingerprint.py` pins it), with the command
+of `scripts/ship_packings.py`;
 `tests/test_packing_library.py` checks that each key is the one its config gives under this
 version's `CACHE_VERSION`. Stress in kPa, compression-positive (x, y, z).
 
