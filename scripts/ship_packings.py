@@ -34,9 +34,9 @@ of `scripts/ship_packings.py`;
 `tests/test_packing_library.py` checks that each key is the one its config gives under this
 version's `CACHE_VERSION`. Stress in kPa, compression-positive (x, y, z).
 
-| key | N, model x scale, boundary, recipe, seed | goal stress (kPa) | e0 -> e | coordination geometric / mechanical | mu_c | prepared by (commit), seconds |
-|---|---|---|---|---|---|---|
 """
+HEADER += ("| key | N, model x scale, boundary, recipe, seed | goal stress (kPa) | e0 -> e | coordination geometric / "
+           "mechanical | mu_c | prepared by (commit), seconds |\n|---|---|---|---|---|---|---|\n")
 
 
 def key_of(meta: dict) -> str:
