@@ -29,6 +29,8 @@ _XYZ = operator.itemgetter(0, 1, 2)   # a minieigen Vector3's components in one 
 PREP_INERTIAL = 5e-3   # inertial-number cap of the preparation servo near the goal
 PREP_DAMPING = 0.6     # Cundall damping while preparing (the cache key leaves damping out)
 BOOST_MAX_TENSOR = 10.0  # servo: cap of the adaptive factor on the affine moduli, full-tensor goals
+WORK_SAMPLE = 8   # DEM steps between the samples of the input work (trapezoid; error ~1e-5 of it at 8, docs)
+ENERGY_KEYS = ("work_input", "dissipation_friction", "dissipation_rolling", "dissipation_damping")   # Rev.energies
 
 
 def _y():
@@ -92,6 +94,7 @@ class Rev:
         self.meta: dict = {}
         self.last: dict = {}
         self._grad = None
+        self.energy_tracked = False   # energy budget on (track_energy): carried in the scene's bytes
 
     # ---------------------------------------------------------------- scenes
     @classmethod
@@ -132,6 +135,7 @@ class Rev:
         if damping is not None:
             self.newton.damping = float(damping)
         self.meta["damping"] = float(self.newton.damping)
+        self._resume_energy()
 
     def to_bytes(self) -> bytes:
         y = _y()
@@ -425,7 +429,10 @@ class Rev:
         if not self.periodic or not np.array_equal(grad, self._grad):
             self.set_velocity_gradient(grad)  # re-set only when changed: a new velGrad costs a
             self._grad = grad.copy()           # full collider pass in YADE
-        self.run_steps(n)
+        if self.energy_tracked:
+            self._run_counting_work(n, grad)
+        else:
+            self.run_steps(n)
         out = self.measure(grad)
         out["n_sub"] = n
         return out
@@ -522,3 +529,63 @@ class Rev:
             sk += i.phys.kn * l2
             sg += l2 * (i.phys.kn / 15 + i.phys.ks / 5)
         return sk / (9 * vol), sg / vol
+
+    # ---------------------------------------------------------------- energy budget (issue 25)
+    def track_energy(self):
+        """Start the REV's energy budget here: YADE's energy tracking on (``O.trackEnergy``: the
+        law's friction and rolling dissipation, NewtonIntegrator's damping dissipation; they only
+        read the state, the physics is unchanged bit for bit) and the input work set to 0. Both
+        travel with the scene's bytes (``O.energy``, the ``rev_meta`` tag)."""
+        self.activate()
+        O = _y().O
+        O.trackEnergy = True
+        O.energy.clear()
+        self.meta["work_input"] = 0.0
+        self.energy_tracked = True
+        self._work_prev = self._work_stress()
+
+    def _resume_energy(self):
+        self.energy_tracked = bool(_y().O.trackEnergy)
+        if self.energy_tracked:
+            self._work_prev = self._work_stress()
+
+    def _work_stress(self) -> np.ndarray:
+        """V sigma [3,3] (N m, tension-positive, force-first, unsymmetrised) whose power V sigma : L is
+        the work done on the REV: periodic, the contact term (getStress: the power that goes into the
+        springs and the fluctuations; the affine motion's inertia is the host's); walls, the total
+        (what the walls do)."""
+        if self.periodic:
+            _, vol, _ = self.centre_volume()
+            return _np3(_y().utils.getStress(vol)) * vol
+        t = self.stress_terms()
+        return (t["contact"] + t["boundary"] + t["inertial"]) * t["volume"]
+
+    def _run_counting_work(self, n: int, grad: np.ndarray):
+        """``run_steps(n)`` reading V sigma every WORK_SAMPLE DEM steps (reads only: the same steps bit
+        for bit) and adding the input work int V sigma : L dt by the trapezoidal rule on those samples."""
+        O = _y().O
+        done = 0
+        while done < n:
+            m = min(WORK_SAMPLE, n - done)
+            self.run_steps(m)
+            now = self._work_stress()
+            self.meta["work_input"] += float(m * O.dt * np.sum(0.5 * (self._work_prev + now) * grad))
+            self._work_prev, done = now, done + m
+
+    def energies(self) -> dict:
+        """The budget since ``track_energy`` (J, NaN where it is off): work_input, dissipation_friction
+        (YADE's shearDissip), dissipation_rolling (bendingDissip), dissipation_damping (nonviscDamp).
+        The state terms (elastic, kinetic) are measured, not accumulated (``structure.network_measures``)."""
+        if not self.energy_tracked:
+            return dict.fromkeys(ENERGY_KEYS, np.nan)
+        self.activate()
+        e = dict(_y().O.energy.items())
+        return dict(work_input=float(self.meta["work_input"]), dissipation_friction=float(e.get("shearDissip", 0.0)),
+                    dissipation_rolling=float(e.get("bendingDissip", 0.0)),
+                    dissipation_damping=float(e.get("nonviscDamp", 0.0)))
+
+    def microstructure(self) -> dict:
+        """Contact-network measures (``structure.network_measures``) and the energy budget of the
+        current state; definitions, signs and units in docs/microstructure.md."""
+        from .structure import contact_table, network_measures
+        return dict(network_measures(contact_table(self), self.sphere_ids), **self.energies())

@@ -2,6 +2,9 @@
 wall-bounded REV (looser next to its walls) can be compared with a periodic one on its interior."""
 from __future__ import annotations
 
+import itertools
+import operator
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -117,3 +120,97 @@ def fabric(rev) -> dict:
     return dict(out, fabric=F.tolist(), fabric_weighted=Fw.tolist(), anisotropy=inv(F), anisotropy_weighted=inv(Fw),
                 horizontal_share=float(np.mean(np.abs(n[:, 2]) < np.sqrt(0.5))),
                 lateral_half_carriers=half / len(f), lateral_carriers_nz=float(np.abs(n[order[:half], 2]).mean()))
+
+
+# ---- microstructure of the contact network (issue 25; definitions, signs, units: docs/microstructure.md) ----
+SLIDING_TOL = 1e-9   # a contact slides (rolls) at |F_s| >= (1 - SLIDING_TOL) mu F_n: YADE caps |F_s| at mu F_n (and
+                     # |M_b| at maxRollPl F_n) by a rescaling that lands on the cap within round-off
+_XYZ = operator.itemgetter(0, 1, 2)
+
+
+def _vectors(objs: list, name: str) -> np.ndarray:
+    get = operator.attrgetter(name)
+    return np.fromiter(itertools.chain.from_iterable(map(_XYZ, map(get, objs))), float, 3 * len(objs)).reshape(-1, 3)
+
+
+def _scalars(objs: list, name: str, dtype=float) -> np.ndarray:
+    return np.fromiter(map(operator.attrgetter(name), objs), dtype, len(objs))
+
+
+def contact_table(rev) -> dict:
+    """Every real interaction of a REV in one pass, as arrays over contacts c (YADE 2023.02a has no
+    bulk accessor of interactions: each field is one boost.python read per contact, chained at C
+    level into numpy, with no Python loop body). ``id1``, ``id2`` body ids; ``normal`` [c,3] unit,
+    from 1 to 2; ``fn``, ``fs`` [c,3] normal and shear force on body 2 (N; ``fn`` along ``normal``
+    in compression); ``mb`` [c,3] bending moment on body 2 (N m); ``kn``, ``ks`` (N/m), ``kr``
+    (N m/rad); ``mu`` = tan(phi); ``roll`` = maxRollPl (m; the rolling cap is roll |F_n|);
+    ``cell`` [c,3] the periodic image of body 2 (int)."""
+    from . import yadeenv
+    rev.activate()
+    real = [i for i in yadeenv.load().O.interactions if i.isReal]
+    phys, geom = [i.phys for i in real], [i.geom for i in real]
+    out = dict(id1=_scalars(real, "id1", int), id2=_scalars(real, "id2", int), normal=_vectors(geom, "normal"),
+               fn=_vectors(phys, "normalForce"), fs=_vectors(phys, "shearForce"), mb=_vectors(phys, "moment_bending"),
+               kn=_scalars(phys, "kn"), ks=_scalars(phys, "ks"), kr=_scalars(phys, "kr"),
+               mu=_scalars(phys, "tangensOfFrictionAngle"), roll=_scalars(phys, "maxRollPl"))
+    out["cell"] = _vectors(real, "cellDist").astype(int)
+    return out
+
+
+def sphere_pairs(table: dict, sphere_ids) -> tuple[np.ndarray, np.ndarray]:
+    """(mask [c] of the sphere-sphere contacts, their sphere indices [k,2] into ``sphere_ids``)."""
+    sphere_ids = np.asarray(sphere_ids, int)
+    top = int(max(sphere_ids.max(initial=-1), table["id1"].max(initial=-1), table["id2"].max(initial=-1)))
+    index = np.full(top + 1, -1)
+    index[sphere_ids] = np.arange(len(sphere_ids))
+    a, b = index[table["id1"]], index[table["id2"]]
+    mask = (a >= 0) & (b >= 0)
+    return mask, np.stack([a[mask], b[mask]], axis=1)
+
+
+def deviatoric_invariant(a: np.ndarray) -> float:
+    """sqrt(3/2) |dev a| (0 for an isotropic tensor; a fabric with every normal along one axis: 1)."""
+    return float(np.sqrt(1.5) * np.linalg.norm(a - np.trace(a) / 3 * np.eye(3)))
+
+
+def network_measures(table: dict, sphere_ids) -> dict:
+    """Contact-network measures of ``contact_table`` over the spheres ``sphere_ids`` (walls left
+    out except in ``energy_elastic``). Force-carrying contacts: sphere-sphere with F_n > 0.
+
+    coordination_mechanical  2 C_m / N_m over the spheres left after removing rattlers (fewer than
+                             2 force-carrying contacts, repeatedly: ``coordination``) (-)
+    rattler_fraction         rattlers / N (-)
+    fabric [3,3]             F = <n (x) n> over force-carrying contacts (trace 1, -)
+    fabric_weighted [3,3]    <F_n n (x) n> / <F_n> (trace 1, -)
+    fabric_anisotropy, fabric_weighted_anisotropy   sqrt(3/2) |dev F| (-)
+    sliding_fraction         share of force-carrying contacts with |F_s| >= mu F_n (-)
+    rolling_fraction         share with |M_b| >= maxRollPl F_n, the rolling limit (-)
+    normal_force_mean, normal_force_p90   mean and 90th percentile (linear interpolation) of F_n (N)
+    energy_elastic           1/2 sum (F_n^2/kn + |F_s|^2/ks + |M_b|^2/kr) over every real contact,
+                             walls included (J; no twist: ktw = 0 here)
+    Empty network: coordination 0, the fabric and force measures NaN."""
+    n_spheres = len(sphere_ids)
+    pp, pairs = sphere_pairs(table, sphere_ids)
+    fn_all = np.linalg.norm(table["fn"], axis=1)
+    kr = table["kr"]
+    bend = np.where(kr > 0, np.einsum("ci,ci->c", table["mb"], table["mb"]) / np.where(kr > 0, kr, 1.0), 0.0)
+    elastic = 0.5 * float(np.sum(fn_all ** 2 / table["kn"] + np.einsum("ci,ci->c", table["fs"], table["fs"]) / table["ks"]
+                                 + bend))
+    carrying = fn_all[pp] > 0
+    fn, n = fn_all[pp][carrying], table["normal"][pp][carrying]
+    z, rattlers = coordination(pairs[carrying], n_spheres)
+    out = dict(coordination_mechanical=z, rattler_fraction=rattlers, energy_elastic=elastic)
+    nan3 = np.full((3, 3), np.nan)
+    if not len(fn):
+        return dict(out, fabric=nan3, fabric_weighted=nan3, fabric_anisotropy=np.nan, fabric_weighted_anisotropy=np.nan,
+                    sliding_fraction=np.nan, rolling_fraction=np.nan, normal_force_mean=np.nan, normal_force_p90=np.nan)
+    nn = np.einsum("ci,cj->cij", n, n)
+    fabric_, weighted = nn.mean(axis=0), np.einsum("c,cij->ij", fn, nn) / fn.sum()
+    fs = np.linalg.norm(table["fs"][pp][carrying], axis=1)
+    mb = np.linalg.norm(table["mb"][pp][carrying], axis=1)
+    cap_s, cap_r = table["mu"][pp][carrying] * fn, table["roll"][pp][carrying] * fn
+    return dict(out, fabric=fabric_, fabric_weighted=weighted, fabric_anisotropy=deviatoric_invariant(fabric_),
+                fabric_weighted_anisotropy=deviatoric_invariant(weighted),
+                sliding_fraction=float(np.mean(fs >= (1 - SLIDING_TOL) * cap_s)),
+                rolling_fraction=float(np.mean((cap_r >= 0) & (mb >= (1 - SLIDING_TOL) * cap_r))),
+                normal_force_mean=float(fn.mean()), normal_force_p90=float(np.percentile(fn, 90)))
