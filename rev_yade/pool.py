@@ -17,8 +17,9 @@ from fvm.material.measures import void_ratio as void_ratio_of
 
 from .config import RevConfig
 from .workers.group import WorkerError, WorkerGroup, WorkerLost
-from .workers.messages import Close, Initialize, Probe, RestoreState, SaveState, Step, ZoneStart
-from .workers.worker import DIAG_KEYS
+from .workers.messages import (Close, Initialize, Microstructure, Probe, RestoreState, SaveState, Snapshot, Step,
+                               ZoneStart)
+from .workers.worker import DIAG_KEYS, MICRO_KEYS
 
 __all__ = ["Pool", "WorkerError", "WorkerLost", "deal"]
 
@@ -72,6 +73,7 @@ class Pool:
         self.zones: list[np.ndarray] = [np.zeros(0, int)] * self.n_workers
         self.nz = 0
         self._diag: dict = {}
+        self._micro = False   # diagnostics() with the microstructure (enable_microstructure, or restored so)
 
     @property
     def workers(self) -> list:
@@ -167,8 +169,9 @@ class Pool:
         if self.group.lost and self.group.restartable:
             self.group = WorkerGroup(self.backend, self.cfg, self.n_workers)
         g = self._gather(self._call(lambda w: RestoreState(
-            self.zones[w].tolist(), [data[off[z]:off[z + 1]].tobytes() for z in self.zones[w]])), ("K", "G"))
+            self.zones[w].tolist(), [data[off[z]:off[z + 1]].tobytes() for z in self.zones[w]])), ("K", "G", "tracked"))
         self._K, self._G = g["K"], g["G"]
+        self._micro = bool(np.any(g["tracked"]))
         self._stress = np.array(state["stress"], float)
 
     def close(self) -> None:
@@ -186,9 +189,32 @@ class Pool:
 
     # ------------------------------------------------------------ capabilities
     def diagnostics(self) -> dict:
-        """Per-zone scalars [nz] of the last step recorded in results.h5 (``RECORDED``): inertial
-        number, porosity, coordination, kinetic_energy (J), n_sub (DEM steps)."""
-        return {k: self._diag[k].copy() for k in RECORDED if k in self._diag}
+        """Per-zone arrays of the last step recorded in results.h5 (``RECORDED``): inertial number,
+        porosity, coordination (geometric: 2 C / N over every sphere-sphere contact, rattlers
+        included), kinetic_energy (J), n_sub (DEM steps); after `enable_microstructure` also the
+        workers' ``MICRO_KEYS`` of the current state ([nz], fabrics [nz,3,3]; docs/microstructure.md)."""
+        out = {k: self._diag[k].copy() for k in RECORDED if k in self._diag}
+        if self._micro:
+            out.update(self._gather(self._call(lambda w: Microstructure(self.zones[w].tolist())), MICRO_KEYS))
+        return out
+
+    def enable_microstructure(self) -> None:
+        """Start every REV's energy budget now (YADE's energy tracking, input work 0: the physics is
+        unchanged bit for bit) and add the microstructure to `diagnostics`; carried by `state`."""
+        self._call(lambda w: Microstructure(self.zones[w].tolist(), start=True))
+        self._micro = True
+
+    def snapshot(self, zones, directory, time: float) -> list[dict]:
+        """Write the scene and the VTU of the REVs of ``zones`` (all: None) under ``directory`` at
+        ``time`` (s) (`rev_yade.snapshot`) -> one dict per zone (paths relative to ``directory``)."""
+        want = set(range(self.nz) if zones is None else (int(z) for z in zones))
+        bad = sorted(z for z in want if not 0 <= z < self.nz)
+        if bad:
+            raise ValueError(f"Pool.snapshot: zones {bad} out of range [0, {self.nz})")
+        subsets = [[int(z) for z in self.zones[w] if z in want] for w in range(self.n_workers)]
+        messages = [Snapshot(sub, str(directory), float(time)) if sub else None for sub in subsets]
+        replies = self.group.call(messages, self.zones, self.timeout)
+        return sorted((e for r in replies if r for e in r), key=lambda e: e["zone"])
 
     def measures(self) -> dict:
         """Every per-zone array of the last step: stress terms [nz,3,3] (contact, boundary,

@@ -40,9 +40,10 @@ only engines with workers can meet, on the REV pool's local workers in ``tests/t
    then rewind to its last checkpoint (``fvm.app.run``); other failures end the run.
 
 Optional capabilities are separate protocols, tested with ``isinstance``: :class:`Diagnostics`
-(per-zone scalars the host records in results.h5), :class:`Probe` (a tangent response),
-:class:`Timing` (where the wall time goes) and :class:`NominalCost` (a deterministic cost per
-step for the checkpoint schedule).
+(per-zone arrays the host records in results.h5), :class:`Microstructure` (more of them, on
+request: ``[output] microstructure``), :class:`Snapshots` (files of a zone's inner state at chosen
+times: ``[output] snapshots``), :class:`Probe` (a tangent response), :class:`Timing` (where the
+wall time goes) and :class:`NominalCost` (a deterministic cost per step for the checkpoint schedule).
 """
 from __future__ import annotations
 
@@ -71,7 +72,23 @@ class Material(Protocol):
 @runtime_checkable
 class Diagnostics(Protocol):
     def diagnostics(self) -> dict[str, np.ndarray]:
-        """Per-zone scalars ``[nz]`` of the last step (fresh arrays), recorded as ``zones/<name>``."""
+        """Per-zone arrays ``[nz]`` or ``[nz, ...]`` (e.g. a tensor ``[nz, 3, 3]``) of the last step
+        (fresh arrays), recorded as ``zones/<name>``; the same names and shapes at every call."""
+
+
+@runtime_checkable
+class Microstructure(Protocol):
+    def enable_microstructure(self) -> None:
+        """From now on ``diagnostics()`` also holds the engine's microstructure measures (its
+        energies counted from this call); it changes nothing else, and ``state()`` carries it."""
+
+
+@runtime_checkable
+class Snapshots(Protocol):
+    def snapshot(self, zones, directory, time: float) -> list[dict]:
+        """Write the engine's own picture of ``zones`` (None: all) under ``directory`` at ``time`` (s);
+        -> one dict per zone: ``zone``, ``time`` and the files written (``vtu``, ... relative to
+        ``directory``); the state is left as it was."""
 
 
 @runtime_checkable

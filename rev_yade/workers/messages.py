@@ -56,13 +56,28 @@ class Probe(ZoneRequest):
 
 
 @dataclass(frozen=True)
+class Microstructure(ZoneRequest):
+    """The REVs' contact-network measures and energy budget (``Rev.microstructure``) -> dict of
+    arrays [k, ...]; with ``start`` each REV's energy budget is (re)started first (``Rev.track_energy``)."""
+    start: bool = False
+
+
+@dataclass(frozen=True)
+class Snapshot(ZoneRequest):
+    """Write each REV's scene and VTU under ``directory`` at ``time`` (s) -> list of dicts
+    (``rev_yade.snapshot.write``)."""
+    directory: str = "."
+    time: float = 0.0
+
+
+@dataclass(frozen=True)
 class SaveState(ZoneRequest):
     """-> list of scene bytes, one per zone."""
 
 
 @dataclass(frozen=True)
 class RestoreState(ZoneRequest):
-    """Load scene bytes into the zones' REVs -> dict(K, G [k])."""
+    """Load scene bytes into the zones' REVs -> dict(K, G [k], tracked [k]: energy budget on)."""
     blobs: list[bytes]
 
 

@@ -14,10 +14,15 @@ import traceback
 import numpy as np
 
 from ..config import RevConfig
-from .messages import Close, Configure, Initialize, Probe, Reply, RestoreState, SaveState, Step
+from .messages import (Close, Configure, Initialize, Microstructure, Probe, Reply, RestoreState, SaveState, Snapshot,
+                       Step)
 
 DIAG_KEYS = ("stress", "stress_contact", "stress_boundary", "stress_inertial", "porosity",
              "coordination", "kinetic_energy", "inertial_number", "n_sub", "volume", "time")
+MICRO_KEYS = ("coordination_mechanical", "rattler_fraction", "fabric", "fabric_anisotropy", "fabric_weighted",
+              "fabric_weighted_anisotropy", "sliding_fraction", "rolling_fraction", "normal_force_mean",
+              "normal_force_p90", "energy_elastic", "work_input", "dissipation_friction", "dissipation_rolling",
+              "dissipation_damping")   # Rev.microstructure (docs/microstructure.md)
 
 
 def _progress(line: str) -> None:
@@ -25,8 +30,8 @@ def _progress(line: str) -> None:
     print(f"[packings] {line}", file=sys.stderr, flush=True)
 
 
-def _stack(results: list[dict]) -> dict:
-    return {k: np.array([r[k] for r in results]) for k in DIAG_KEYS if k in results[0]}
+def _stack(results: list[dict], keys=DIAG_KEYS) -> dict:
+    return {k: np.array([r[k] for r in results]) for k in keys if k in results[0]}
 
 
 class Worker:
@@ -38,7 +43,8 @@ class Worker:
         self.cfg = cfg
         self.revs: dict = {}
         self._handlers = {Initialize: self.initialize, Step: self.step, Probe: self.probe,
-                          SaveState: self.save_state, RestoreState: self.restore_state, Close: lambda m: True}
+                          SaveState: self.save_state, RestoreState: self.restore_state, Close: lambda m: True,
+                          Microstructure: self.microstructure, Snapshot: self.snapshot}
 
     def handle(self, message):
         return self._handlers[type(message)](message)
@@ -83,11 +89,21 @@ class Worker:
     def probe(self, m: Probe):
         return np.array([self.revs[z].probe(m.direction, m.strain, m.relax, m.one_sided) for z in m.zones])
 
+    def microstructure(self, message: Microstructure):
+        if message.start:
+            for z in message.zones:
+                self.revs[z].track_energy()
+        return _stack([self.revs[z].microstructure() for z in message.zones], MICRO_KEYS)
+
+    def snapshot(self, message: Snapshot):
+        from ..snapshot import write
+        return [write(self.revs[z], message.directory, z, message.time) for z in message.zones]
+
     def save_state(self, message: SaveState):
         return [self.revs[z].to_bytes() for z in message.zones]
 
     def restore_state(self, message: RestoreState):
-        kk, gg = [], []
+        kk, gg, tracked = [], [], []
         for z, b in zip(message.zones, message.blobs):
             if z not in self.revs:
                 from ..scene import Rev
@@ -97,7 +113,8 @@ class Worker:
             k, g = self.revs[z].moduli()
             kk.append(k)
             gg.append(g)
-        return dict(K=np.array(kk), G=np.array(gg))
+            tracked.append(self.revs[z].energy_tracked)
+        return dict(K=np.array(kk), G=np.array(gg), tracked=np.array(tracked))
 
 
 class Session:
