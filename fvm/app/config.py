@@ -88,6 +88,14 @@ class EquilibriumConfig:
 
 
 @dataclass(frozen=True)
+class OutputConfig:
+    """``[output]``: what a run writes beyond results.h5's standard rows (docs/microstructure.md)."""
+    microstructure: bool = False        # the engine's microstructure in every results.h5 row (Microstructure)
+    snapshots: tuple = ()               # times (s, >= 0, ascending) and/or "end": the engine's Snapshots
+    snapshot_zones: tuple | None = None  # zone indices of the snapshots; None: every zone
+
+
+@dataclass(frozen=True)
 class RunConfig:
     """Everything a run needs; ``material`` is the engine's own table (validated by the engine)."""
     engine: str
@@ -99,6 +107,7 @@ class RunConfig:
     equilibrium: EquilibriumConfig
     water: WaterConfig | None = None
     motion: MotionConfig | None = None
+    output: OutputConfig = field(default_factory=OutputConfig)
     title: str = ""
     duration: float | None = None          # s; None: the motion's
     output_interval: float = 0.01          # s
@@ -139,7 +148,8 @@ def parse(data: dict, base_dir=Path("."), text: str = "") -> RunConfig:
                     water=_water(top.sub("water"), _zone_count(mesh)) if "water" in data else None,
                     motion=_motion(top.sub("motion"), base_dir) if "motion" in data else None,
                     boundary=_boundary(top.sub("boundary")), damping=_damping(top.sub("damping")),
-                    equilibrium=_equilibrium(top.sub("equilibrium")))
+                    equilibrium=_equilibrium(top.sub("equilibrium")),
+                    output=_output(top.sub("output"), _zone_count(mesh), run_fields["duration"]))
     if sections["water"] is not None and sections["soil"].density <= sections["water"].density:
         raise ConfigError(f"[soil] density = {sections['soil'].density}: must exceed the water density "
                           f"{sections['water'].density} kg/m3 (saturated density)")
@@ -274,6 +284,29 @@ def _motion(t: Table, base_dir) -> MotionConfig:
     if motion.window is not None and motion.strongest is not None:
         raise ConfigError("[motion] window and strongest: give one of them, not both")
     return motion
+
+
+def _output(t: Table, n_zones: int | None, duration: float | None) -> OutputConfig:
+    O = OutputConfig
+    number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)  # noqa: E731
+    times = t.get("snapshots", list, [], lambda v: all(v_ == "end" or number(v_) and v_ >= 0 for v_ in v),
+                  'must be a list of times (s, >= 0) and/or "end", e.g. [0.0, 5.0, "end"]')
+    numbers = [float(v) for v in times if v != "end"]
+    if numbers != sorted(set(numbers)) or times.count("end") > 1:
+        raise ConfigError(f"[output] snapshots = {times!r}: the times must be distinct and ascending, \"end\" at most once")
+    if duration is not None and numbers and numbers[-1] > duration:
+        raise ConfigError(f"[output] snapshots = {times!r}: {numbers[-1]:g} s is after the end of the run "
+                          f"([run] duration = {duration:g} s)")
+    zones = t.get("snapshot_zones", list, None, lambda v: len(v) > 0 and all(
+        isinstance(z, int) and not isinstance(z, bool) and 0 <= z < (n_zones or 2**31) for z in v),
+        "must be a non-empty list of zone indices" + (f" in [0, {n_zones})" if n_zones else " (>= 0)"))
+    if zones is not None and not times:
+        raise ConfigError(f"[output] snapshot_zones = {zones!r}: needs [output] snapshots (the times)")
+    out = O(microstructure=t.get("microstructure", bool, O.microstructure),
+            snapshots=tuple("end" if v == "end" else float(v) for v in times),
+            snapshot_zones=None if zones is None else tuple(sorted(set(zones))))
+    t.finish()
+    return out
 
 
 def _boundary(t: Table) -> BoundaryConfig:

@@ -1,7 +1,8 @@
 """A whole run from a validated config: build, equilibrate, shake, record, checkpoint, resume.
 
 Output directory: config.toml (the config as run), results.h5 (see fvm.io.results),
-checkpoint.npz (data, never a pickle), zones.xdmf, final.vtu, figures/*.png, timing.json. A
+checkpoint.npz (data, never a pickle), zones.xdmf, final.vtu, figures/*.png, timing.json, and with
+``[output] snapshots`` snapshots/ (fvm.app.snapshots). A
 checkpoint is written when shaking starts and on the schedule (fvm.app.checkpoint); a material
 that loses state it can rebuild (rule 10: a dead DEM worker) sends the run back to the last one
 (``[run] max_rewinds``).
@@ -25,6 +26,7 @@ from ..site.column import (attach_base_motion, build_model, describe_flow, descr
 from . import checkpoint
 from . import config as cfgmod
 from .progress import CostMeter, Progress, wall_breakdown
+from .snapshots import SnapshotTaker, check_capabilities
 
 DT_REFRESH_STEPS = 100   # the moduli of nonlinear engines change: dt recomputed every so many steps
 
@@ -55,6 +57,12 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
     if not resume:
         (out / "config.toml").write_text(c.text)
     model = build_model(c)
+    try:
+        check_capabilities(model.material, c.output, c.engine)
+    except BaseException:
+        model.material.close()
+        raise
+    snaps = SnapshotTaker(out, c.output, model.material) if c.output.snapshots else None
     nodes = history_nodes(model.mesh)
     if resume:
         try:
@@ -83,6 +91,8 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
                                       "motion": describe_motion(motion)})
         if motion is not None:
             writer.write_input(motion.time, motion.acc)
+        if c.output.microstructure:   # the energy budget counts from the first row
+            model.material.enable_microstructure()
         writer.record(model, diagnostics_of(model.material))
     if motion is not None:
         attach_base_motion(model, motion, c, resumed=resume)
@@ -109,6 +119,7 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
     prog = Progress("shaking", duration)
     meter = CostMeter(int(np.ceil((duration - model.time) / model.dt)))
     timing0 = timing_of(model.material)
+    callbacks = [lambda m: meter.tick()] + ([snaps] if snaps else [])
 
     def record(model):   # a row every record_every steps; a checkpoint (and reload) when one is due
         if model.n_steps % schedule.record_every:
@@ -132,7 +143,10 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
             try:
                 if lost is not None:   # the material lost state (rule 10): back to the last checkpoint
                     schedule = rewind(model, lost)
-                model.run(duration, lambda m: meter.tick(), record, stop_on_signal, dt_refresh=DT_REFRESH_STEPS)
+                if snaps:
+                    snaps.back_to(model.time)
+                    snaps(model)
+                model.run(duration, *callbacks, record, stop_on_signal, dt_refresh=DT_REFRESH_STEPS)
                 break
             except MaterialLost as exc:
                 lost = exc
@@ -142,6 +156,8 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
     finally:  # an engine failure (e.g. a dead DEM worker) keeps every row recorded so far
         writer.close()
     checkpoint.save(checkpoint_path, model, n_rows(results_path), schedule, reload=False)
+    if snaps:
+        snaps.finish(model)
     breakdown = {**meter.summary(), **wall_breakdown(meter.wall(), timing0, timing_of(model.material))}
     (out / "timing.json").write_text(json.dumps(breakdown, indent=1))
     print(f"shaking: {model.n_steps} steps of {model.dt:.3e} s in {describe_timing(breakdown)} wall", file=sys.stderr)

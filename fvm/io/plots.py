@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from ..site.motion import G_STANDARD
+from .paraview import read_snapshot_index
 from .results import read, shaking_direction
 
 
@@ -79,7 +80,48 @@ def plot_run(results_path, out_dir, direction: int | None = None) -> list[Path]:
         files.append(save_figure(fig, out / "pore_pressure_ratio.png", plt))
     if "zones/excess_pore_pressure_ratio" in d and np.any(np.isfinite(d["zones/excess_pore_pressure_ratio"])):
         files.append(plot_ru_profiles(d, out / "ru_profiles.png", plt))
+    snapshots = Path(results_path).parent / "snapshots"
+    if read_snapshot_index(snapshots):
+        files.append(plot_force_networks(snapshots, out / "force_networks.png", depth=surface - z_zones))
     return files
+
+
+def plot_force_networks(snapshot_dir, path, depth=None, plane: int = 0):
+    """The paper's Fig. 23: the contact-force network of the bottom, middle and top snapshotted
+    zones at their first (before) and last (after) snapshot, the contacts (lines between centres,
+    partners across a periodic face drawn at their image) projected onto the vertical plane of axes
+    ``plane`` (0: x) and z, line width proportional to the normal force (the same scale in a zone's
+    two panels: 3 pt at that zone's largest force before). ``depth`` [nz] (m) labels the zones."""
+    import matplotlib.collections
+    import meshio
+
+    plt = pyplot()
+    entries = read_snapshot_index(snapshot_dir)
+    zones = sorted({e["zone"] for e in entries})
+    nz = len(depth) if depth is not None else max(zones) + 1
+    wanted = {"bottom": 0, "middle": nz // 2, "top": nz - 1}
+    picks = {label: min(zones, key=lambda z: abs(z - k)) for label, k in wanted.items()}
+    fig, axes = plt.subplots(2, 3, figsize=(12, 8.4), squeeze=False)
+    for col, (label, zone) in enumerate(picks.items()):
+        mine = sorted((e for e in entries if e["zone"] == zone and "vtu" in e), key=lambda e: e["time"])
+        scale = None
+        for row, e in enumerate((mine[0], mine[-1])):
+            mesh = meshio.read(Path(snapshot_dir) / e["vtu"])
+            lines = mesh.cells_dict["line"]
+            fn = np.concatenate([b for b, c in zip(mesh.cell_data["normal_force"], mesh.cells) if c.type == "line"])
+            scale = scale or (fn.max() if len(fn) and fn.max() > 0 else 1.0)
+            ends = mesh.points[lines][:, :, [plane, 2]]
+            ax = axes[row, col]
+            ax.add_collection(matplotlib.collections.LineCollection(ends, linewidths=3.0 * fn / scale, colors="k"))
+            ax.autoscale()
+            ax.set_aspect("equal")
+            where = f", depth {depth[zone]:.1f} m" if depth is not None else ""
+            ax.set_title(f"{label} zone {zone}{where}\n{'before' if row == 0 else 'after'}: t = {e['time']:.3f} s, "
+                         f"{len(fn)} contacts, mean F_n {fn.mean() if len(fn) else 0:.3g} N", fontsize=8)
+            ax.set_xlabel(f"{'xyz'[plane]} (m)")
+            ax.set_ylabel("z (m)")
+    fig.suptitle("REV contact-force networks (line width ~ normal force, per zone)")
+    return save_figure(fig, path, plt)
 
 
 def depth_levels(depth, values):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import html
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -126,6 +127,10 @@ def summary(run_dirs, out_dir) -> Path:
     table = "".join("<tr>" + "".join(f"<td>{html.escape(str(v))}</td>" for v in r.values()) + "</tr>" for r in rows)
     head = "".join(f"<th>{html.escape(k)}</th>" for k in rows[0])
     images = "".join(f'<p><img src="{f.name}" style="max-width:100%"></p>' for f in figs)
+    networks = [(d["name"], Path(r) / "figures" / "force_networks.png") for d, r in zip(runs, run_dirs)]
+    images += "".join(f'<h2>REV force networks: {html.escape(name)}</h2><p><a href="{html.escape(rel)}">'
+                      f'<img src="{html.escape(rel)}" style="max-width:100%"></a></p>'
+                      for name, f in networks if f.is_file() for rel in [os.path.relpath(f, out)])
     page = out / "summary.html"
     page.write_text(f"<html><head><meta charset='utf-8'><title>column comparison</title></head><body>"
                     f"<h1>Seismic column: {' vs '.join(html.escape(d['name']) for d in runs)}</h1>"
