@@ -5,13 +5,16 @@ zone's initial stress and this density), ``e_min`` / ``e_max`` (the void-ratio l
 ``relative_density`` into e = e_max - Dr (e_max - e_min); default Toyoura's 0.6 / 1.0, see
 docs/rev_yade.md for the REVs' own limits), ``workers`` (default: one per core), ``backend``
 ('local' or 'mpi'; with 'mpi', start the run as ``mpiexec -n N python -m fvm run ...``: rank 0
-hosts, ranks above 0 serve the REVs, see ``serve_worker``), ``timeout`` (s, per macro step), ``preset``
+hosts, ranks above 0 serve the REVs, see ``serve_worker``), ``launcher`` ("python", "yade" or the
+path of a yade executable: what starts each local worker; default $REV_YADE_LAUNCHER, else
+"python"), ``timeout`` (s, per macro step), ``preset``
 (``rev_yade.presets``, default 'small') and any :class:`rev_yade.RevConfig` field over the
 preset (``n_particles``, ``model``, ``scale``, ``damping``, ``boundary``, ``seed``, ...).
 """
 from __future__ import annotations
 
 import dataclasses
+import shutil
 
 import numpy as np
 
@@ -22,7 +25,7 @@ from .config import RevConfig
 from .pool import DEFAULT_TIMEOUT
 from .presets import ENGINE_DEFAULT, PRESETS, rev_config
 
-POOL_KEYS = {"workers": int, "backend": str, "timeout": float, "preset": str}
+POOL_KEYS = {"workers": int, "backend": str, "timeout": float, "preset": str, "launcher": str}
 DENSITY_KEYS = ("relative_density", "void_ratio")
 LIMIT_KEYS = {"e_min": E_MIN, "e_max": E_MAX}   # Toyoura's by default, used with relative_density
 
@@ -35,6 +38,10 @@ class RevEngine:
         t.choice("backend", ("local", "mpi"), "local")
         t.get("timeout", float, DEFAULT_TIMEOUT, lambda v: v > 0, "must be > 0 s")
         t.choice("preset", tuple(PRESETS), ENGINE_DEFAULT)
+        launcher = t.get("launcher", str, None, lambda v: v == "python" or shutil.which(v) is not None,
+                         'must be "python", "yade" (on PATH) or the path of a yade executable')
+        if launcher not in (None, "python") and table.get("backend", "local") != "local":
+            raise ConfigError(f"[material] launcher = {launcher!r}: applies to backend \"local\" only")
         e_min = t.get("e_min", float, LIMIT_KEYS["e_min"], lambda v: v > 0, "must be > 0")
         t.get("e_max", float, LIMIT_KEYS["e_max"], lambda v: v > e_min, f"must be > e_min = {e_min}")
         if "void_ratio" in table and set(LIMIT_KEYS) & set(table):
@@ -59,7 +66,7 @@ class RevEngine:
         from .pool import Pool
 
         return Pool(self._rev_config(table), n_workers=table.get("workers"), backend=table.get("backend", "local"),
-                    timeout=table.get("timeout", DEFAULT_TIMEOUT))
+                    timeout=table.get("timeout", DEFAULT_TIMEOUT), launcher=table.get("launcher"))
 
     def zone_data(self, table, n_zones):
         return {"void_ratio": np.full(n_zones, initial_void_ratio(table))}

@@ -54,21 +54,22 @@ def deal(cost: np.ndarray, n_workers: int) -> list[np.ndarray]:
 class Pool:
     """DEM REV per zone (Material protocol). Stress tension-positive (Pa), strain rate 1/s.
 
-    Pool(config=None, n_workers=None, backend='local', timeout=DEFAULT_TIMEOUT, **config_fields)
+    Pool(config=None, n_workers=None, backend='local', timeout=DEFAULT_TIMEOUT, launcher=None, **config_fields)
     n_workers defaults to the number of cores (local, inline) or MPI size - 1 (mpi); ``timeout``
-    (s, None: none) bounds each request but the packings' preparation.
+    (s, None: none) bounds each request but the packings' preparation; ``launcher`` (local): "python",
+    "yade" or a yade executable's path starts each worker (None: $REV_YADE_LAUNCHER, else "python").
     """
 
     def __init__(self, config: RevConfig | None = None, n_workers: int | None = None, backend: str = "local",
-                 timeout: float | None = DEFAULT_TIMEOUT, **config_fields):
+                 timeout: float | None = DEFAULT_TIMEOUT, launcher: str | None = None, **config_fields):
         if config is None:
             config = RevConfig(**config_fields)
         elif config_fields:
             raise ValueError(f"Pool: give either config or config fields, not both ({sorted(config_fields)})")
         if timeout is not None and not timeout > 0:
             raise ValueError(f"Pool: timeout must be > 0 s or None, got {timeout}")
-        self.cfg, self.backend, self.timeout = config, backend, timeout
-        self.group = WorkerGroup(backend, config, n_workers)
+        self.cfg, self.backend, self.timeout, self.launcher = config, backend, timeout, launcher
+        self.group = WorkerGroup(backend, config, n_workers, launcher)
         self.n_workers = len(self.group)
         self.zones: list[np.ndarray] = [np.zeros(0, int)] * self.n_workers
         self.nz = 0
@@ -167,7 +168,7 @@ class Pool:
             raise ValueError(f"Pool.restore: state of {self.nz} zones malformed: rev_offsets must rise from 0 to "
                              f"len(rev_bytes) = {data.size}, stress be [{self.nz}, 3, 3] (got {np.shape(state['stress'])})")
         if self.group.lost and self.group.restartable:
-            self.group = WorkerGroup(self.backend, self.cfg, self.n_workers)
+            self.group = WorkerGroup(self.backend, self.cfg, self.n_workers, self.launcher)
         g = self._gather(self._call(lambda w: RestoreState(
             self.zones[w].tolist(), [data[off[z]:off[z + 1]].tobytes() for z in self.zones[w]])), ("K", "G", "tracked"))
         self._K, self._G = g["K"], g["G"]

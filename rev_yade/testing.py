@@ -60,9 +60,11 @@ def scenario_rates(nz: int, rate: float = 20.0) -> np.ndarray:
     return d
 
 
-def run_scenario(pool, nz: int = 3, n_steps: int = 5, rate: float = 20.0):
-    """Initialise nz zones on the test packing and take n_steps macro steps -> (stresses, diag)."""
-    pool.initialize(np.stack([ISO] * nz), void_ratio=TEST_E0)
+def run_scenario(pool, nz: int = 3, n_steps: int = 5, rate: float = 20.0, initialize: bool = True):
+    """Initialise nz zones on the test packing (unless ``initialize`` is False: done already) and take
+    n_steps macro steps -> (stresses, diag)."""
+    if initialize:
+        pool.initialize(np.stack([ISO] * nz), void_ratio=TEST_E0)
     dt = 8.5 * pool.packing_info[0]["dt_crit"]
     rates = scenario_rates(nz, rate)
     out = np.array([pool.step(rates, dt) for _ in range(n_steps)])

@@ -23,10 +23,11 @@ def load():
     import __main__
     if not isinstance(getattr(__main__, "__builtins__", builtins), type(builtins)):
         __main__.__builtins__ = builtins  # spawn children: yade's import expects a module here
-    if not os.path.isdir(YADE_PY):
-        raise ImportError(f"YADE's Python modules not found in {YADE_PY} (apt-get install yade, or set YADE_PY)")
-    if YADE_PY not in sys.path:
-        sys.path.insert(0, YADE_PY)
+    if "yade" not in sys.modules:   # under a yade executable (launcher "yade") its own YADE is imported already
+        if not os.path.isdir(YADE_PY):
+            raise ImportError(f"YADE's Python modules not found in {YADE_PY} (apt-get install yade, or set YADE_PY)")
+        if YADE_PY not in sys.path:
+            sys.path.insert(0, YADE_PY)
     sys.stdout.flush()
     saved = os.dup(1)
     devnull = os.open(os.devnull, os.O_WRONLY)

@@ -26,9 +26,9 @@ class WorkerLost(WorkerError, MaterialLost):
 
 
 class WorkerGroup:
-    def __init__(self, backend: str, config, n_workers: int | None):
+    def __init__(self, backend: str, config, n_workers: int | None, launcher: str | None = None):
         self.restartable = getattr(backend_module(backend), "RESTARTABLE", False)
-        self.transports = start(backend, config, n_workers)
+        self.transports = start(backend, config, n_workers, launcher)
         self.closed = self.lost = False
         for t in self.transports:   # the config is the first message
             self._send(t, Configure(config.to_dict()), [])

@@ -77,6 +77,12 @@ def backend(name: str):
     return importlib.import_module(f"{__name__}.{name}")
 
 
-def start(name: str, config: RevConfig, n_workers: int | None) -> list[Transport]:
-    """Start ``n_workers`` workers of backend ``name`` (None: the backend's default)."""
+def start(name: str, config: RevConfig, n_workers: int | None, launcher: str | None = None) -> list[Transport]:
+    """Start ``n_workers`` workers of backend ``name`` (None: the backend's default); ``launcher``
+    (backend 'local' only): how each worker process is started (``local.command``)."""
+    if launcher not in (None, "python"):
+        if name != "local":
+            raise ValueError(f"Pool: launcher {launcher!r} applies to backend 'local', not {name!r} (under MPI, "
+                             f"start the ranks with the yade executable: docs/microstructure.md)")
+        return backend(name).start(config, n_workers, launcher)
     return backend(name).start(config, n_workers)
