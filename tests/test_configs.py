@@ -101,3 +101,37 @@ def test_a_run_with_overrides_keeps_the_config_it_ran_and_resumes_from_it(tmp_pa
     assert ran.material == {"shear_modulus": 50e6, "poisson": 0.25} and ran.output_interval == 0.005
     assert results.read(out / "results.h5")["attrs"]["config"] == (out / "config.toml").read_text()
     run.run(None, out, resume=True)   # the run's own config.toml is all resume needs
+
+
+@pytest.mark.parametrize("sets,message", [
+    (["output.microstructure=1"], r"\[output\] microstructure = 1: must be true or false"),
+    (["output.snapshots=[0.3, 0.1]"], r"\[output\] snapshots = \[0.3, 0.1\]: the times must be distinct and ascending"),
+    (['output.snapshots=[0.0, "later"]'], r'\[output\] snapshots = \[0.0, .later.\]: must be a list of times'),
+    (["output.snapshots=[0.0, 9.0]", "run.duration=1.0"], r"9 s is after the end of the run"),
+    (["output.snapshots=[0.0]", "output.snapshot_zones=[0, 10]"], r"snapshot_zones = \[0, 10\]: .* in \[0, 10\)"),
+    (["output.snapshot_zones=[1]"], r"snapshot_zones = \[1\]: needs \[output\] snapshots"),
+    (["output.fabric=true"], r"\[output\] unknown key 'fabric'"),
+    (["material.launcher='/no/such/yade'"], r"\[material\] launcher = '/no/such/yade'"),
+    (["material.launcher='yade'", "material.backend='mpi'"], r"applies to backend \"local\" only"),
+])
+def test_output_and_launcher_keys_are_validated(sets, message):
+    with pytest.raises(config.ConfigError, match=message):
+        config.load(REPO / "configs/column_default_dem.toml", overrides=sets)
+
+
+def test_output_defaults_and_a_valid_table():
+    c = config.load(REPO / "configs/column_default_dem.toml")
+    assert c.output == config.OutputConfig() and not c.output.microstructure and c.output.snapshots == ()
+    c = config.load(REPO / "configs/column_default_dem.toml", overrides=[
+        "output.microstructure=true", 'output.snapshots=[0.0, 0.25, "end"]', "output.snapshot_zones=[9, 0, 5]"])
+    assert c.output == config.OutputConfig(True, (0.0, 0.25, "end"), (0, 5, 9))
+
+
+def test_an_engine_without_the_capability_is_named_before_any_work():
+    from fvm.app.snapshots import check_capabilities
+    from fvm.material import LinearElastic
+    out = config.OutputConfig(microstructure=True)
+    with pytest.raises(config.ConfigError, match=r"\[output\] microstructure = true: engine 'elastic' has no"):
+        check_capabilities(LinearElastic(1e8, 0.3), out, "elastic")
+    with pytest.raises(config.ConfigError, match=r"\[output\] snapshots = \[0.0\]: engine 'elastic' takes no"):
+        check_capabilities(LinearElastic(1e8, 0.3), config.OutputConfig(snapshots=(0.0,)), "elastic")

@@ -11,7 +11,8 @@ Layout (SI units; stress tension-positive, p' and q compression-positive):
     /nodes/acceleration|velocity|displacement [n,k,3]   m/s2, m/s, m
     /zones/effective_stress [n,nz,3,3] Pa   /zones/strain [n,nz,3,3] (-)
     /zones/pore_pressure [n,nz] Pa          /zones/mean_effective_stress [n,nz] Pa (p')
-    /zones/deviatoric_stress [n,nz] Pa (q)  /zones/<diagnostic> [n,nz] (the engine's Diagnostics)
+    /zones/deviatoric_stress [n,nz] Pa (q)  /zones/<diagnostic> [n,nz] or [n,nz,...] (the engine's
+                             Diagnostics; with [output] microstructure also docs/microstructure.md's)
     /zones/excess_pore_pressure_ratio [n,nz] (-)  r_u = (p - p_ref) / sigma'_v,ref (with water;
                              NaN where sigma'_v,ref <= 0), the references being the first row's:
     /reference/pore_pressure [nz] Pa, /reference/vertical_effective_stress [nz] Pa (compression +)
