@@ -118,7 +118,7 @@ class Pool:
             except ValueError as err:
                 raise ValueError(f"Pool.initialize: zone {z}: {err}") from None
         seeds = np.broadcast_to(np.asarray(self.cfg.seed if seed is None else seed, int), (nz,))
-        self.nz = nz
+        self.nz, self._micro = nz, False
         self.zones = deal(-np.trace(stress, axis1=1, axis2=2), self.n_workers)
         self._zone_seconds = np.zeros(nz)
         self._step_calls, self._step_wall = 0, 0.0

@@ -226,3 +226,41 @@ def test_yade_worker_script_runs_under_python_only_as_main():
     out = subprocess.run([sys.executable, "-c", "import rev_yade.workers.yade_worker"], cwd=ROOT, timeout=120,
                          capture_output=True, text=True, stdin=subprocess.DEVNULL)
     assert out.returncode == 0, out.stderr
+
+
+def test_a_column_run_records_the_microstructure_and_snapshots_without_changing_its_results(tmp_path):
+    """The 3-zone DEM column of run_helpers, plain and with [output] microstructure and snapshots
+    [0.0, 0.02, "end"] of zones 0 and 2: every dataset of the plain run equal bit for bit in the
+    other; the microstructure in every row ([n, 3], fabrics [n, 3, 3]; its energy terms from 0 at
+    the first row); index.json, a PVD per zone over its VTUs, figures/force_networks.png."""
+    import json
+
+    import meshio
+    from run_helpers import dem3_config
+
+    from fvm.app.run import run
+    from fvm.io import results
+    plain = results.read(run(dem3_config(tmp_path, "plain"), tmp_path / "plain") / "results.h5")
+    extra_cfg = dem3_config(tmp_path, "extra", run='\n[output]\nmicrostructure = true\n'
+                                                   'snapshots = [0.0, 0.02, "end"]\nsnapshot_zones = [0, 2]\n')
+    out = run(extra_cfg, tmp_path / "extra")
+    extra = results.read(out / "results.h5")
+    for key in plain:
+        if key != "attrs":
+            assert np.array_equal(plain[key], extra[key], equal_nan=True), key
+    n = len(extra["time"])
+    assert extra["zones/fabric"].shape == (n, 3, 3, 3) and extra["zones/sliding_fraction"].shape == (n, 3)
+    assert np.all(extra["zones/work_input"][0] == 0) and np.all(extra["zones/dissipation_friction"][-1] > 0)
+    np.testing.assert_allclose(np.trace(extra["zones/fabric"], axis1=2, axis2=3), 1.0, rtol=1e-12)
+    index = json.loads((out / "snapshots" / "index.json").read_text())
+    assert sorted((e["zone"], e["requested"]) for e in index) == sorted(
+        (z, r) for z in (0, 2) for r in (0.0, 0.02, "end"))
+    for z in (0, 2):
+        pvd = (out / "snapshots" / f"zone_{z:04d}.pvd").read_text()
+        assert pvd.count("<DataSet") == 3
+        mine = [e for e in index if e["zone"] == z]
+        for e in mine:
+            mesh = meshio.read(out / "snapshots" / e["vtu"])
+            assert len(mesh.cells_dict["vertex"]) == e["particles"] and len(mesh.cells_dict["line"]) == e["contacts"]
+            assert (out / "snapshots" / e["scene"]).is_file()
+    assert (out / "figures" / "force_networks.png").is_file()

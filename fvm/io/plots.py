@@ -104,7 +104,7 @@ def plot_force_networks(snapshot_dir, path, depth=None, plane: int = 0):
     fig, axes = plt.subplots(2, 3, figsize=(12, 8.4), squeeze=False)
     for col, (label, zone) in enumerate(picks.items()):
         mine = sorted((e for e in entries if e["zone"] == zone and "vtu" in e), key=lambda e: e["time"])
-        scale = None
+        scale = frame = None
         for row, e in enumerate((mine[0], mine[-1])):
             mesh = meshio.read(Path(snapshot_dir) / e["vtu"])
             lines = mesh.cells_dict["line"]
@@ -113,7 +113,10 @@ def plot_force_networks(snapshot_dir, path, depth=None, plane: int = 0):
             ends = mesh.points[lines][:, :, [plane, 2]]
             ax = axes[row, col]
             ax.add_collection(matplotlib.collections.LineCollection(ends, linewidths=3.0 * fn / scale, colors="k"))
-            ax.autoscale()
+            frame = frame or (mesh.points[:, plane].min(), mesh.points[:, plane].max(), mesh.points[:, 2].min(),
+                              mesh.points[:, 2].max())   # the REV's extent before: both panels of a zone alike
+            ax.set_xlim(frame[:2])
+            ax.set_ylim(frame[2:])
             ax.set_aspect("equal")
             where = f", depth {depth[zone]:.1f} m" if depth is not None else ""
             ax.set_title(f"{label} zone {zone}{where}\n{'before' if row == 0 else 'after'}: t = {e['time']:.3f} s, "
