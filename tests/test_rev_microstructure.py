@@ -253,8 +253,8 @@ def test_a_column_run_records_the_microstructure_and_snapshots_without_changing_
     assert np.all(extra["zones/work_input"][0] == 0) and np.all(extra["zones/dissipation_friction"][-1] > 0)
     np.testing.assert_allclose(np.trace(extra["zones/fabric"], axis1=2, axis2=3), 1.0, rtol=1e-12)
     index = json.loads((out / "snapshots" / "index.json").read_text())
-    assert sorted((e["zone"], e["requested"]) for e in index) == sorted(
-        (z, r) for z in (0, 2) for r in (0.0, 0.02, "end"))
+    assert len(index) == 6 and {(e["zone"], e["requested"]) for e in index} == {
+        (z, r) for z in (0, 2) for r in (0.0, 0.02, "end")}
     for z in (0, 2):
         pvd = (out / "snapshots" / f"zone_{z:04d}.pvd").read_text()
         assert pvd.count("<DataSet") == 3
