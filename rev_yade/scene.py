@@ -29,7 +29,7 @@ _XYZ = operator.itemgetter(0, 1, 2)   # a minieigen Vector3's components in one 
 PREP_INERTIAL = 5e-3   # inertial-number cap of the preparation servo near the goal
 PREP_DAMPING = 0.6     # Cundall damping while preparing (the cache key leaves damping out)
 BOOST_MAX_TENSOR = 10.0  # servo: cap of the adaptive factor on the affine moduli, full-tensor goals
-WORK_SAMPLE = 8   # DEM steps between the samples of the input work (trapezoid; error ~1e-5 of it at 8, docs)
+WORK_SAMPLE = 8   # DEM steps between the samples of the input work (trapezoid: within 2e-5 of every step, docs)
 ENERGY_KEYS = ("work_input", "dissipation_friction", "dissipation_rolling", "dissipation_damping")   # Rev.energies
 
 
@@ -554,9 +554,8 @@ class Rev:
         the work done on the REV: periodic, the contact term (getStress: the power that goes into the
         springs and the fluctuations; the affine motion's inertia is the host's); walls, the total
         (what the walls do)."""
-        if self.periodic:
-            _, vol, _ = self.centre_volume()
-            return _np3(_y().utils.getStress(vol)) * vol
+        if self.periodic:   # getStress(V) is sum f (x) l / V: with 1 it is V sigma, without the cell's volume
+            return _np3(_y().utils.getStress(1.0))
         t = self.stress_terms()
         return (t["contact"] + t["boundary"] + t["inertial"]) * t["volume"]
 
