@@ -17,8 +17,9 @@ from fvm.material.measures import void_ratio as void_ratio_of
 
 from .config import RevConfig
 from .workers.group import WorkerError, WorkerGroup, WorkerLost
-from .workers.messages import Close, Initialize, Probe, RestoreState, SaveState, Step, ZoneStart
-from .workers.worker import DIAG_KEYS
+from .workers.messages import (Close, Initialize, Microstructure, Probe, RestoreState, SaveState, Snapshot, Step,
+                               ZoneStart)
+from .workers.worker import DIAG_KEYS, MICRO_KEYS
 
 __all__ = ["Pool", "WorkerError", "WorkerLost", "deal"]
 
@@ -53,25 +54,27 @@ def deal(cost: np.ndarray, n_workers: int) -> list[np.ndarray]:
 class Pool:
     """DEM REV per zone (Material protocol). Stress tension-positive (Pa), strain rate 1/s.
 
-    Pool(config=None, n_workers=None, backend='local', timeout=DEFAULT_TIMEOUT, **config_fields)
+    Pool(config=None, n_workers=None, backend='local', timeout=DEFAULT_TIMEOUT, launcher=None, **config_fields)
     n_workers defaults to the number of cores (local, inline) or MPI size - 1 (mpi); ``timeout``
-    (s, None: none) bounds each request but the packings' preparation.
+    (s, None: none) bounds each request but the packings' preparation; ``launcher`` (local): "python",
+    "yade" or a yade executable's path starts each worker (None: $REV_YADE_LAUNCHER, else "python").
     """
 
     def __init__(self, config: RevConfig | None = None, n_workers: int | None = None, backend: str = "local",
-                 timeout: float | None = DEFAULT_TIMEOUT, **config_fields):
+                 timeout: float | None = DEFAULT_TIMEOUT, launcher: str | None = None, **config_fields):
         if config is None:
             config = RevConfig(**config_fields)
         elif config_fields:
             raise ValueError(f"Pool: give either config or config fields, not both ({sorted(config_fields)})")
         if timeout is not None and not timeout > 0:
             raise ValueError(f"Pool: timeout must be > 0 s or None, got {timeout}")
-        self.cfg, self.backend, self.timeout = config, backend, timeout
-        self.group = WorkerGroup(backend, config, n_workers)
+        self.cfg, self.backend, self.timeout, self.launcher = config, backend, timeout, launcher
+        self.group = WorkerGroup(backend, config, n_workers, launcher)
         self.n_workers = len(self.group)
         self.zones: list[np.ndarray] = [np.zeros(0, int)] * self.n_workers
         self.nz = 0
         self._diag: dict = {}
+        self._micro = False   # diagnostics() with the microstructure (enable_microstructure, or restored so)
 
     @property
     def workers(self) -> list:
@@ -115,7 +118,7 @@ class Pool:
             except ValueError as err:
                 raise ValueError(f"Pool.initialize: zone {z}: {err}") from None
         seeds = np.broadcast_to(np.asarray(self.cfg.seed if seed is None else seed, int), (nz,))
-        self.nz = nz
+        self.nz, self._micro = nz, False
         self.zones = deal(-np.trace(stress, axis1=1, axis2=2), self.n_workers)
         self._zone_seconds = np.zeros(nz)
         self._step_calls, self._step_wall = 0, 0.0
@@ -165,10 +168,11 @@ class Pool:
             raise ValueError(f"Pool.restore: state of {self.nz} zones malformed: rev_offsets must rise from 0 to "
                              f"len(rev_bytes) = {data.size}, stress be [{self.nz}, 3, 3] (got {np.shape(state['stress'])})")
         if self.group.lost and self.group.restartable:
-            self.group = WorkerGroup(self.backend, self.cfg, self.n_workers)
+            self.group = WorkerGroup(self.backend, self.cfg, self.n_workers, self.launcher)
         g = self._gather(self._call(lambda w: RestoreState(
-            self.zones[w].tolist(), [data[off[z]:off[z + 1]].tobytes() for z in self.zones[w]])), ("K", "G"))
+            self.zones[w].tolist(), [data[off[z]:off[z + 1]].tobytes() for z in self.zones[w]])), ("K", "G", "tracked"))
         self._K, self._G = g["K"], g["G"]
+        self._micro = bool(np.any(g["tracked"]))
         self._stress = np.array(state["stress"], float)
 
     def close(self) -> None:
@@ -186,9 +190,32 @@ class Pool:
 
     # ------------------------------------------------------------ capabilities
     def diagnostics(self) -> dict:
-        """Per-zone scalars [nz] of the last step recorded in results.h5 (``RECORDED``): inertial
-        number, porosity, coordination, kinetic_energy (J), n_sub (DEM steps)."""
-        return {k: self._diag[k].copy() for k in RECORDED if k in self._diag}
+        """Per-zone arrays of the last step recorded in results.h5 (``RECORDED``): inertial number,
+        porosity, coordination (geometric: 2 C / N over every sphere-sphere contact, rattlers
+        included), kinetic_energy (J), n_sub (DEM steps); after `enable_microstructure` also the
+        workers' ``MICRO_KEYS`` of the current state ([nz], fabrics [nz,3,3]; docs/microstructure.md)."""
+        out = {k: self._diag[k].copy() for k in RECORDED if k in self._diag}
+        if self._micro:
+            out.update(self._gather(self._call(lambda w: Microstructure(self.zones[w].tolist())), MICRO_KEYS))
+        return out
+
+    def enable_microstructure(self) -> None:
+        """Start every REV's energy budget now (YADE's energy tracking, input work 0: the physics is
+        unchanged bit for bit) and add the microstructure to `diagnostics`; carried by `state`."""
+        self._call(lambda w: Microstructure(self.zones[w].tolist(), start=True))
+        self._micro = True
+
+    def snapshot(self, zones, directory, time: float) -> list[dict]:
+        """Write the scene and the VTU of the REVs of ``zones`` (all: None) under ``directory`` at
+        ``time`` (s) (`rev_yade.snapshot`) -> one dict per zone (paths relative to ``directory``)."""
+        want = set(range(self.nz) if zones is None else (int(z) for z in zones))
+        bad = sorted(z for z in want if not 0 <= z < self.nz)
+        if bad:
+            raise ValueError(f"Pool.snapshot: zones {bad} out of range [0, {self.nz})")
+        subsets = [[int(z) for z in self.zones[w] if z in want] for w in range(self.n_workers)]
+        messages = [Snapshot(sub, str(directory), float(time)) if sub else None for sub in subsets]
+        replies = self.group.call(messages, self.zones, self.timeout)
+        return sorted((e for r in replies if r for e in r), key=lambda e: e["zone"])
 
     def measures(self) -> dict:
         """Every per-zone array of the last step: stress terms [nz,3,3] (contact, boundary,
