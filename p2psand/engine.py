@@ -19,6 +19,10 @@ class _Engine:
     defaults = TOYOURA
     density_keys = ("relative_density", "void_ratio")
 
+    @property
+    def zone_keys(self):   # per zone through zone_data: layers may differ in them and share one material
+        return self.density_keys
+
     def validate(self, table):
         t = Table(table, "material")
         validate_density(t, self.density_keys)

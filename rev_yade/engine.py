@@ -28,6 +28,10 @@ LIMIT_KEYS = {"e_min": E_MIN, "e_max": E_MAX}   # Toyoura's by default, used wit
 
 
 class RevEngine:
+    # per zone through zone_data (the REV's void ratio): layers may differ in them and share one pool;
+    # keys of the REV itself (n_particles, scale, damping, boundary, ...) make a pool per layer
+    zone_keys = DENSITY_KEYS + tuple(LIMIT_KEYS)
+
     def validate(self, table):
         t = Table(table, "material")
         validate_density(t, DENSITY_KEYS)

@@ -10,6 +10,8 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+
 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="fvm", description=__doc__)
@@ -37,7 +39,7 @@ def main(argv=None):
     p = sub.add_parser("plot", help="redraw the figures of a run")
     p.add_argument("out")
     args = parser.parse_args(argv)
-    from ..site.column import build_mesh, build_model, describe_flow, prepare_motion
+    from ..site.column import build_mesh, prepare_motion
     from . import config, run
 
     try:
@@ -58,11 +60,10 @@ def main(argv=None):
             print(f"summary: {summary(dirs, args.out)}")
         elif args.command == "check":
             c = config.load(args.config, overrides=args.overrides)
-            prepare_motion(c)
+            motion = prepare_motion(c)
             build_mesh(c)
-            if c.water is not None and c.water.drainage == "flow" and c.engine != "rev_yade":
-                print(describe_flow(build_model(c)))   # the ratio needs the moduli (no DEM start)
             print(f"{args.config}: ok (engine {c.engine})")
+            print("\n".join(check_lines(c, motion)))
         elif args.command == "estimate":
             from .estimate import estimate, format_estimate
             est = estimate(args.config, args.cores, overrides=args.overrides)
@@ -71,8 +72,8 @@ def main(argv=None):
                 import json
                 Path(args.json).write_text(json.dumps(est, indent=1, default=float))
         elif args.command == "plot":
-            from ..io.plots import plot_run
-            for f in plot_run(Path(args.out) / "results.h5", Path(args.out) / "figures"):
+            from ..io.plots import plot_any
+            for f in plot_any(args.out):
                 print(f)
     except (ValueError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -84,6 +85,29 @@ def main(argv=None):
         print(f"run failed: {exc}\n{_after_failure(getattr(args, 'out', None))}", file=sys.stderr)
         return 3
     return 0
+
+
+def check_lines(c, motion) -> list[str]:
+    """What ``check`` prints after "ok": the resolved record, the host's dt and steps (the moduli
+    from the engine's cost model where it has one: no DEM start), the flow scheme, the layers, and
+    the warnings (each line "warning: ...")."""
+    from ..material.registry import available_engines, cost_model_of
+    from ..site.column import build_model, describe_flow, describe_host, describe_record
+    lines, warnings = describe_record(c, motion)
+    engine = available_engines()[c.engine]
+    model = build_model(c, make=lambda table, n: cost_model_of(engine, table, n, 1) or engine.build(table, n))
+    try:
+        duration = c.duration if motion is None else min(c.duration or np.inf, motion.duration)
+        lines.append(describe_host(model, duration, c))
+        flow = describe_flow(model)
+        lines += [] if flow is None else [flow]
+    finally:
+        model.material.close()
+    for i, la in enumerate(c.layers):
+        keys = ", ".join(f"{k} = {v!r}" for k, v in la.material.items())
+        lines.append(f"layer {i + 1} ({la.name}): {la.thickness:g} m in {la.zones} zones, density {la.density:g} "
+                     f"kg/m3, K0 {la.k0:g}; [material] {keys}")
+    return lines + [f"warning: {w}" for w in (*c.warnings, *warnings)]
 
 
 def _cores(text: str) -> int:

@@ -21,7 +21,8 @@ import numpy as np
 from ..io.results import ResultsWriter
 from ..material.protocol import diagnostics_of
 from ..material.registry import available_engines, cost_model_of
-from ..site.column import build_mesh, build_model, history_nodes, prepare_motion
+from ..material.schema import ConfigError
+from ..site.column import build_mesh, build_model, history_nodes, material_groups, prepare_motion
 from . import checkpoint
 from . import config as cfgmod
 
@@ -65,7 +66,13 @@ def estimate(config_path, cores: int, overrides=()) -> dict:
     duration = run_duration(c, motion)
     engine = available_engines()[c.engine]
     n_zones = build_mesh(c).n_zones
-    cost = cost_model_of(engine, c.material, n_zones, cores)
+    groups, _ = material_groups(c, n_zones)
+    cost = cost_model_of(engine, groups[0][1], n_zones, cores)
+    if cost is not None and len(groups) > 1:
+        cost.close()
+        raise ConfigError(f"estimate: the layers need {len(groups)} materials (their [layer.material] tables differ in "
+                          "more than the per-zone keys); the cost law predicts one REV pool: estimate each as its own "
+                          "column (or make the layers differ only in relative_density / void_ratio)")
     t = time.perf_counter()
     model = build_model(c, material=cost)   # the host's start-up; dt from the (stand-in's) moduli
     build_s = time.perf_counter() - t

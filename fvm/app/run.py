@@ -20,8 +20,8 @@ from ..io.report import describe_timing
 from ..io.results import ResultsWriter, n_rows
 from ..material.protocol import MaterialLost, diagnostics_of, timing_of
 from ..material.registry import available_engines, serve_worker
-from ..site.column import (attach_base_motion, build_model, describe_flow, describe_motion, history_nodes,
-                           prepare_motion)
+from ..site.column import (attach_base_motion, build_model, describe_flow, describe_motion, describe_record,
+                           history_nodes, prepare_motion)
 from . import checkpoint
 from . import config as cfgmod
 from .progress import CostMeter, Progress, wall_breakdown
@@ -34,7 +34,8 @@ class RunStopped(RuntimeError):
 
 
 def run(config_path, out_dir, resume: bool = False, overrides=()) -> Path:
-    """Run ``config_path`` into ``out_dir`` (``overrides``: ``"table.key=value"`` strings), or
+    """Run ``config_path`` (a TOML file, or a validated ``RunConfig``: ``overrides`` then unused) into
+    ``out_dir`` (``overrides``: ``"table.key=value"`` strings), or
     continue the run in ``out_dir`` from its checkpoint (``resume``). SIGTERM / SIGUSR1 are caught
     from the start: one that comes before shaking (packing preparation, equilibrium) stops the run
     at its first checkpoint, one during shaking at the end of the current step (exit code 4)."""
@@ -48,9 +49,14 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
     if resume:
         checkpoint.find(out)   # there, of this version (an old pickled one is refused unopened)
         c = cfgmod.load(out / "config.toml", base_dir=results_attr(results_path, "config_dir"))
+    elif isinstance(config_path, cfgmod.RunConfig):   # already read (fvm.run with a dict: fvm.app.api)
+        c = config_path
     else:
         c = cfgmod.load(config_path, overrides=overrides)
     motion = prepare_motion(c)  # errors in the record surface before any work
+    if not resume:   # what the record resolved to, and what the config's reader questions
+        lines, warnings = describe_record(c, motion)
+        print("\n".join(lines + [f"warning: {w}" for w in (*c.warnings, *warnings)]), file=sys.stderr)
     out.mkdir(parents=True, exist_ok=True)
     if not resume:
         (out / "config.toml").write_text(c.text)
@@ -80,7 +86,9 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
         writer = ResultsWriter(results_path, model.mesh, nodes, c.text, {"engine": c.engine},
                                attrs={"config_dir": str(c.base_dir.resolve()),
                                       "checkpoint_every": every, "record_every_steps": schedule.record_every,
-                                      "motion": describe_motion(motion)})
+                                      "motion": describe_motion(motion),
+                                      "record_time_offset": 0.0 if motion is None else motion.meta.get("window", (0.0,))[0],
+                                      **({"layers": describe_layers(c)} if c.layers else {})})
         if motion is not None:
             writer.write_input(motion.time, motion.acc)
         writer.record(model, diagnostics_of(model.material))
@@ -182,6 +190,17 @@ def describe_run(model: Model, duration: float, schedule: checkpoint.Schedule, c
     flow = describe_flow(model)
     line += "" if flow is None else f"\n{flow}"
     return line + f"\ncheckpoints every {schedule.every:g} s of simulated time ({source})"
+
+
+def describe_layers(c) -> str:
+    """The [[layer]] tables as JSON (results.h5 attribute ``layers``): name, top and bottom depth (m),
+    zones, density, K0 and material keys of each, top down."""
+    rows, top = [], 0.0
+    for la in c.layers:
+        rows.append(dict(name=la.name, top=top, bottom=top + la.thickness, zones=la.zones, density=la.density,
+                         k0=la.k0, material=la.material))
+        top += la.thickness
+    return json.dumps(rows, default=str)
 
 
 def results_attr(path, name):

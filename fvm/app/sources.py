@@ -2,7 +2,8 @@
 
 ``extends = "column_default_dem.toml"`` (relative to the extending file) takes that file's
 tables and replaces what the extending file gives: tables merge key by key, any other value
-(numbers, strings, lists) is replaced whole. Chains are allowed, loops are errors. Files a config
+(numbers, strings, lists, and arrays of tables such as ``[[layer]]``) is replaced whole. Chains
+are allowed, loops are errors. Files a config
 names with ./ or ../ are relative to the top config's folder. ``--set material.damping=0.2``
 sets one key after that (the value is read as TOML, else taken as a string). A config built
 this way is run as one TOML text (:func:`dumps`, kept in results.h5 and the run's config.toml).
@@ -89,12 +90,23 @@ def dumps(data: dict) -> str:
     return "\n".join(_table(None, data)).lstrip("\n") + "\n"
 
 
+def _tables(v) -> bool:
+    """An array of tables (``[[layer]]``)."""
+    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+
+
 def _table(name: str | None, table: dict) -> list[str]:
     lines = ([] if name is None else ["", f"[{name}]"])
-    lines += [f"{_key(k)} = {_value(v)}" for k, v in table.items() if not isinstance(v, dict)]
+    lines += [f"{_key(k)} = {_value(v)}" for k, v in table.items() if not isinstance(v, dict) and not _tables(v)]
     for k, v in table.items():
+        full = _key(k) if name is None else f"{name}.{_key(k)}"
         if isinstance(v, dict):
-            lines += _table(_key(k) if name is None else f"{name}.{_key(k)}", v)
+            lines += _table(full, v)
+        elif _tables(v):   # [[full]] per item; its sub-tables [full.sub] follow it (TOML: the last item's)
+            for item in v:
+                block = _table(full, item)
+                block[1] = f"[[{full}]]"
+                lines += block
     return lines
 
 

@@ -136,6 +136,22 @@ def column(n_zones: int, zone_size=(1.0, 1.0, 1.0), base_elevation: float = 0.0)
     return box(1, 1, n_zones, (dx, dy, dz * n_zones), (0.0, 0.0, base_elevation))
 
 
+def stacked_column(heights, plan=(1.0, 1.0), base_elevation: float = 0.0) -> Mesh:
+    """Vertical column of hexahedra of the given ``heights`` (m, bottom to top; zone 0 at the base)
+    over a ``plan`` (dx, dy) in m; node and face sets as :func:`box`'s. Equal heights give
+    :func:`column`'s mesh (its node coordinates bit for bit)."""
+    h = np.asarray(heights, float)
+    if h.ndim != 1 or h.size < 1 or np.any(~(h > 0)):
+        raise ValueError(f"mesh: heights must be one or more lengths > 0 m, got {heights!r}")
+    if np.all(h == h[0]):
+        return column(h.size, (plan[0], plan[1], float(h[0])), base_elevation)
+    mesh = box(1, 1, h.size, (plan[0], plan[1], float(h.sum())), (0.0, 0.0, base_elevation))
+    levels = base_elevation + np.concatenate([[0.0], np.cumsum(h)])
+    nodes = mesh.nodes.copy()
+    nodes[:, 2] = levels[np.arange(len(nodes)) % (h.size + 1)]   # box's node order: k fastest
+    return Mesh(nodes, hexes=mesh.hexes, node_sets=mesh.node_sets, face_sets=mesh.face_sets)
+
+
 def read_mesh(path) -> Mesh:
     """Import hexahedra and tetrahedra (and point sets) from any file meshio reads."""
     import meshio

@@ -19,7 +19,8 @@ Layout (SI units; stress tension-positive, p' and q compression-positive):
     /input/time [m] s, /input/acceleration [m] m/s2   (the applied motion)
 
 Each block is written by opening the file, appending and closing it, so the file on disk is
-consistent between blocks.
+consistent between blocks. Every dataset carries ``units``, ``sign`` and ``description``
+attributes (fvm.io.datasets, docs/results.md).
 """
 from __future__ import annotations
 
@@ -32,8 +33,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .. import __version__
 from ..material.measures import deviatoric_stress, mean_stress
+from .datasets import describe
 
 FORMAT = "geomultiscale-results/1"
 
@@ -41,7 +42,12 @@ FORMAT = "geomultiscale-results/1"
 def software_versions() -> dict:
     import scipy
 
-    versions = {"geomultiscale": __version__, "python": platform.python_version(), "numpy": np.__version__,
+    from importlib import metadata
+    try:
+        version = metadata.version("geomultiscale")
+    except metadata.PackageNotFoundError:   # run from a checkout that was never pip-installed
+        version = "unknown"
+    versions = {"geomultiscale": version, "python": platform.python_version(), "numpy": np.__version__,
                 "scipy": scipy.__version__, "h5py": h5py.__version__, "platform": platform.platform()}
     try:
         import numba
@@ -67,6 +73,7 @@ class ResultsWriter:
             g["zone_centroids"], g["zone_volumes"] = mesh.zone_centroids(), mesh.zone_volumes()
             f["nodes/ids"] = self.history_nodes
             f.create_dataset("time", (0,), maxshape=(None,), dtype="f8", chunks=(1024,))
+            annotate(f)
 
     @classmethod
     def reopen(cls, path, history_nodes, flush_rows: int = 200, flush_seconds: float = 10.0):
@@ -91,12 +98,14 @@ class ResultsWriter:
                 if "reference" not in f:
                     f["reference/pore_pressure"] = np.array(model.pore_pressure(), float)
                     f["reference/vertical_effective_stress"] = -model.effective_stress[:, 2, 2]
+                    annotate(f)
                 self._reference = (f["reference/pore_pressure"][()], f["reference/vertical_effective_stress"][()])
         return self._reference
 
     def write_input(self, time, acceleration):
         with h5py.File(self.path, "a") as f:
             f["input/time"], f["input/acceleration"] = np.asarray(time), np.asarray(acceleration)
+            annotate(f)
 
     def record(self, model, diagnostics: dict | None = None):
         k = self.history_nodes
@@ -132,6 +141,7 @@ class ResultsWriter:
                     f.create_dataset(key, (0,) + block.shape[1:], maxshape=(None,) + block.shape[1:],
                                      dtype="f8", chunks=(min(256, max(1, 2**20 // max(1, block[0].size * 8))),)
                                      + block.shape[1:])
+                    f[key].attrs.update(describe(key))
                 ds = f[key]
                 ds.resize(n0 + len(block), axis=0)
                 ds[n0:] = block
@@ -152,6 +162,13 @@ class ResultsWriter:
 
     def close(self):
         self.flush()
+
+
+def annotate(f):
+    """Give every dataset of the open file ``f`` without them its ``units``, ``sign`` and
+    ``description`` attributes (fvm.io.datasets; docs/results.md)."""
+    f.visititems(lambda name, obj: obj.attrs.update(describe(name))
+                 if isinstance(obj, h5py.Dataset) and "units" not in obj.attrs else None)
 
 
 def _time_series_keys(f):

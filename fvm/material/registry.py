@@ -90,6 +90,12 @@ def serve_worker(engine, table: dict) -> bool:
     return bool(serve is not None and serve(table))
 
 
+def zone_keys_of(engine) -> tuple:
+    """The [material] keys an engine takes per zone through ``zone_data`` (its optional
+    ``zone_keys``; e.g. ``relative_density``): layers that differ only in them share one material."""
+    return tuple(getattr(engine, "zone_keys", ()))
+
+
 def available_engines() -> dict[str, Engine]:
     engines = {"elastic": ElasticEngine()}
     for ep in entry_points(group=GROUP):
@@ -119,6 +125,10 @@ class _Lazy:
 
     def serve_worker(self, table):
         return serve_worker(self._load(), table)
+
+    @property
+    def zone_keys(self):
+        return zone_keys_of(self._load())
 
     @property
     def cost_model(self):   # present only where the plug-in has one (cost_model_of tests for it)

@@ -23,11 +23,13 @@ class Table:
             raise ConfigError(f"[{name}] must be a table, got {data!r}")
         self.data, self.name, self.used = data, name, set()
 
-    def get(self, key, kind, default=MISSING, check=None, why=""):
+    def get(self, key, kind, default=MISSING, check=None, why="", need=""):
+        """``need``: what a missing required key is, and why it is needed (its unit first), e.g.
+        ``kg/m3; needed with base = "compliant"``."""
         self.used.add(key)
         if key not in self.data:
             if default is MISSING:
-                raise ConfigError(f"[{self.name}] {key} is missing")
+                raise ConfigError(f"[{self.name}] {key} is missing" + (f" ({need})" if need else ""))
             return default
         value = self.data[key]
         if kind is float and isinstance(value, int) and not isinstance(value, bool):
@@ -38,8 +40,8 @@ class Table:
             raise ConfigError(f"[{self.name}] {key} = {value!r}: {why}")
         return value
 
-    def choice(self, key, options, default=MISSING):
-        return self.get(key, str, default, lambda v: v in options, f"must be one of {', '.join(options)}")
+    def choice(self, key, options, default=MISSING, need=""):
+        return self.get(key, str, default, lambda v: v in options, f"must be one of {', '.join(options)}", need)
 
     def sub(self, key) -> "Table":
         self.used.add(key)

@@ -13,6 +13,9 @@ Readers (:func:`read_motion`):
 * two-column text ``time  acceleration`` (``#`` comments allowed), optionally after one header line
   ``NPTS  DT`` (e.g. ``11800  0.005``) or one non-numeric title line; units ``g`` unless told.
 
+``meta['units_source']`` says where the units came from: ``header`` (AT2), ``given`` (the caller's
+``units``) or ``default`` (a text record read as g: ``fvm check`` warns).
+
 Integration (:meth:`GroundMotion.velocity`, :meth:`GroundMotion.displacement`) is the cumulative
 trapezoid rule from rest (v(0) = d(0) = 0).
 """
@@ -396,6 +399,7 @@ def _read_at2(p: Path, lines: list[str], ih: int, units: str | None) -> GroundMo
         raise ValueError(f"{where}: DT={m.group(2)} must be > 0 s")
     head_text = "\n".join(lines[:ih])
     file_units = next((u for rx, u in _AT2_UNITS if rx.search(head_text)), None)
+    header_units = file_units is not None
     if units is not None:
         key, _ = _unit_factor(units, str(p))
         if file_units is not None and key != file_units:
@@ -412,7 +416,7 @@ def _read_at2(p: Path, lines: list[str], ih: int, units: str | None) -> GroundMo
         raise ValueError(f"{p}: header line {ih + 1} says NPTS={npts} but {len(values)} values follow")
     name = lines[1].strip() if ih >= 2 else p.stem
     meta = {"format": "PEER AT2", "units_in_file": file_units, "header": lines[:ih + 1],
-            "t_start_file": 0.0}
+            "t_start_file": 0.0, "units_source": "header" if header_units else "given"}
     return GroundMotion(dt, np.array(values) * factor, name=name, source=str(p), meta=meta)
 
 
@@ -479,7 +483,8 @@ def _read_two_column(p: Path, lines: list[str], units: str | None) -> GroundMoti
         raise ValueError(f"{p}: header DT={header_dt} but the time column step is {dt:.6g}")
     if header_dt is not None:
         dt = header_dt
-    meta = {"format": "two-column text", "units_in_file": key, "t_start_file": float(t[0])}
+    meta = {"format": "two-column text", "units_in_file": key, "t_start_file": float(t[0]),
+            "units_source": "default" if units is None else "given"}
     if title:
         meta["title"] = title
     return GroundMotion(dt, a * factor, name=p.stem, source=str(p), meta=meta)
