@@ -45,6 +45,13 @@ class _Engine:
     def zone_data(self, table, n_zones):
         return density_zone_data(table, n_zones, self.density_keys)
 
+    def caveats(self, table):
+        """For summary.html: which constants, and where the choices the paper leaves open are written."""
+        changed = sorted(table.get("parameters", {}))
+        return [f"{self.model_class.__name__} with the Toyoura constants (the paper's Table 1)"
+                + (f", {', '.join(changed)} changed" if changed else "")
+                + "; the choices where the paper is silent are in docs/p2psand.md"]
+
 
 class P2PSandEngine(_Engine):
     pass

@@ -68,6 +68,20 @@ class RevEngine:
     def zone_data(self, table, n_zones):
         return {"void_ratio": np.full(n_zones, initial_void_ratio(table))}
 
+    def caveats(self, table):
+        """For summary.html: this REV's size and grains against the paper's REV (the ``paper`` preset)."""
+        cfg, paper = self._rev_config(table), rev_config("paper")
+        grains = (f"the Toyoura curve x {cfg.scale:g} (model 1, d50 {cfg.d50 * 1e3:.3g} mm)" if cfg.model == 1
+                  else f"the Toyoura curve as is (d50 {cfg.d50 * 1e3:.3g} mm)")
+        out = [f"DEM REVs of {cfg.n_particles} spheres of {grains}, {cfg.boundary} boundary, local damping "
+               f"{cfg.damping:g}; the paper's REV has {paper.n_particles} spheres of the Toyoura curve as is "
+               f"(d50 {paper.d50 * 1e3:.3g} mm) between rigid walls (docs/rev_yade.md)"]
+        if cfg.n_particles < paper.n_particles:
+            out.append(f"a {cfg.n_particles}-sphere REV is a demonstration of the coupling, not a converged REV: its "
+                       "stress is granular (a few contacts carry it), its response differs from seed to seed "
+                       "(docs/rev_yade.md, docs/reproducibility.md)")
+        return out
+
     def cost_model(self, table, n_zones, cores):
         """The run's cost on ``cores`` cores (`fvm.material.registry.CostEstimate`; `rev_yade.cost`)."""
         from .cost import RevCost

@@ -36,7 +36,7 @@ def main(argv=None):
     e.add_argument("--cores", required=True, type=_cores, metavar="K",
                    help="cores of the machine or job (MPI: ranks, rank 0 hosts)")
     e.add_argument("--json", metavar="FILE", help="also write the estimate as JSON")
-    p = sub.add_parser("plot", help="redraw the figures of a run")
+    p = sub.add_parser("plot", help="redraw the figures of a run, or of a compare directory and its summary")
     p.add_argument("out")
     args = parser.parse_args(argv)
     from ..site.column import build_mesh, prepare_motion
@@ -72,8 +72,8 @@ def main(argv=None):
                 import json
                 Path(args.json).write_text(json.dumps(est, indent=1, default=float))
         elif args.command == "plot":
-            from ..io.plots import plot_any
-            for f in plot_any(args.out):
+            from ..io.report import redraw
+            for f in redraw(args.out):
                 print(f)
     except (ValueError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)

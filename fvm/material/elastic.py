@@ -102,3 +102,7 @@ class ElasticEngine:
 
     def zone_data(self, table, n_zones) -> dict:
         return {}
+
+    def caveats(self, table) -> list[str]:
+        return ["linear elasticity (verification engine): no plasticity, no pore-pressure build-up but the "
+                "undrained elastic response"]

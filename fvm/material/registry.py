@@ -90,6 +90,13 @@ def serve_worker(engine, table: dict) -> bool:
     return bool(serve is not None and serve(table))
 
 
+def caveats_of(engine, table: dict) -> list[str]:
+    """What a reader of an engine's results should know of this [material] table (the engine's
+    optional ``caveats(table)``: e.g. the DEM REVs' size against the paper's), for summary.html."""
+    make = getattr(engine, "caveats", None)
+    return [] if make is None else list(make(table))
+
+
 def zone_keys_of(engine) -> tuple:
     """The [material] keys an engine takes per zone through ``zone_data`` (its optional
     ``zone_keys``; e.g. ``relative_density``): layers that differ only in them share one material."""
@@ -129,6 +136,9 @@ class _Lazy:
     @property
     def zone_keys(self):
         return zone_keys_of(self._load())
+
+    def caveats(self, table):
+        return caveats_of(self._load(), table)
 
     @property
     def cost_model(self):   # present only where the plug-in has one (cost_model_of tests for it)
