@@ -12,11 +12,12 @@ docs/results.md) and ``fvm.to_dataframe(results)`` (per-zone histories as a pand
 __version__ = "0.1.0"
 
 
-def run(config, out, overrides=(), base_dir=None):
+def run(config, out, overrides=(), base_dir=None, figures=True):
     """Run ``config`` (a TOML path, or a dict of its tables) into the directory ``out`` (returned);
-    ``overrides``: ``"table.key=value"`` strings, as ``--set`` (fvm.app.api.run)."""
+    ``overrides``: ``"table.key=value"`` strings, as ``--set``; ``base_dir``: where a dict's ./ paths
+    and ``extends`` start (default the working directory); ``figures=False``: no figures/ (fvm.app.api.run)."""
     from .app import api
-    return api.run(config, out, overrides, base_dir)
+    return api.run(config, out, overrides, base_dir, figures)
 
 
 def read(path) -> dict:

@@ -45,6 +45,19 @@ class _Engine:
     def zone_data(self, table, n_zones):
         return density_zone_data(table, n_zones, self.density_keys)
 
+    def reference(self):
+        """The [material] keys (docs/config.md); ``parameters.<name>`` for every model constant."""
+        rows = [dict(key=k, kind="number", default="one of them required", range=r, doc=d) for k, r, d in (
+            ("relative_density", "[0, 1]", "initial relative density Dr (P2PSand; e from the model's e_min, e_max)"),
+            ("void_ratio", "> 0", "initial void ratio e0; excludes relative_density")) if k in self.density_keys]
+        rows.append(dict(key="substep_strain", kind="number", default=f"{SUBSTEP_STRAIN:g}", range="> 0",
+                         doc="largest strain increment norm of one kernel sub-step"))
+        rows += [dict(key=f"parameters.{f.name}", kind="number", unit="Pa" if f.name.startswith("p_") else "",
+                      default=repr(getattr(self.defaults, f.name)), range="checked by the model",
+                      doc=f"model constant (Toyoura default; {self.model_class.__name__}, docs/p2psand.md)")
+                 for f in dataclasses.fields(self.defaults)]
+        return rows
+
     def caveats(self, table):
         """For summary.html: which constants, and where the choices the paper leaves open are written."""
         changed = sorted(table.get("parameters", {}))

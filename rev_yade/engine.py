@@ -23,6 +23,29 @@ from .pool import DEFAULT_TIMEOUT
 from .presets import ENGINE_DEFAULT, PRESETS, rev_config
 
 POOL_KEYS = {"workers": int, "backend": str, "timeout": float, "preset": str}
+# one line per RevConfig field, for docs/config.md (a field without one fails the reference: test_config_doc)
+FIELD_DOCS = {
+    "n_particles": ("", "spheres per REV"),
+    "model": ("", "1: the size curve's diameters times `scale`; 2: the curve as is"),
+    "scale": ("", "model 1's size factor on the diameters"),
+    "size_curve": ("", "grain size curve (rev_yade.psd)"),
+    "density": ("kg/m3", "grain density"),
+    "e_mod": ("Pa", "PFC effective modulus E* of the contacts"),
+    "kn_ks": ("", "normal / tangential contact stiffness"),
+    "mu": ("", "sliding friction coefficient"),
+    "mu_r": ("", "rolling friction coefficient (PFC's)"),
+    "damping": ("", "Cundall local damping inside the REV, in [0, 1)"),
+    "boundary": ("", "`periodic` or `walls`"),
+    "seed": ("", "random seed of the packings"),
+    "e_tol": ("", "|e - e0| allowed after compaction"),
+    "stress_tol": ("", "relative error on each principal stress after consolidation"),
+    "dt_safety": ("", "DEM step as a fraction of YADE's P-wave time step, in (0, 1]"),
+    "prep_strain_step": ("", "largest strain per DEM step while compacting"),
+    "compaction": ("", "`k0` (under the zone's stress ratio) or `isotropic`"),
+    "compaction_rolling": ("", "rolling friction while compacting: `scaled`, `zero` or `full`"),
+    "prep_max_steps": ("", "DEM steps per servo stage while preparing (default 60000 (N/300)^(1/3))"),
+    "cache_dir": ("", "packing cache (default $GEOMS_CACHE or ~/.cache/geomultiscale/packings)"),
+}
 DENSITY_KEYS = ("relative_density", "void_ratio")
 LIMIT_KEYS = {"e_min": E_MIN, "e_max": E_MAX}   # Toyoura's by default, used with relative_density
 
@@ -67,6 +90,29 @@ class RevEngine:
 
     def zone_data(self, table, n_zones):
         return {"void_ratio": np.full(n_zones, initial_void_ratio(table))}
+
+    def reference(self):
+        """The [material] keys (docs/config.md): the density, the pool's keys, every RevConfig field
+        with its default under the engine's default preset."""
+        small = rev_config(ENGINE_DEFAULT)
+        rows = [dict(key="relative_density", kind="number", default="one of them required", range="[0, 1]",
+                     doc="initial Dr: e0 = e_max - Dr (e_max - e_min)"),
+                dict(key="void_ratio", kind="number", default="one of them required", range="> 0",
+                     doc="initial void ratio e0 of every REV; excludes relative_density, e_min, e_max"),
+                dict(key="e_min", kind="number", default=repr(E_MIN), range="> 0", doc="with relative_density"),
+                dict(key="e_max", kind="number", default=repr(E_MAX), range="> e_min", doc="with relative_density"),
+                dict(key="workers", kind="integer", default="one per core", range=">= 1", doc="worker processes"),
+                dict(key="backend", kind="string", default='"local"', range="local, mpi",
+                     doc="`mpi`: start as `mpiexec -n N python -m fvm run ...` (docs/cluster.md)"),
+                dict(key="timeout", kind="number", unit="s", default=repr(DEFAULT_TIMEOUT), range="> 0",
+                     doc="a worker's answer to one request"),
+                dict(key="preset", kind="string", default=f'"{ENGINE_DEFAULT}"', range=", ".join(PRESETS),
+                     doc="named REV size (rev_yade.presets); keys given beside it win")]
+        for f in dataclasses.fields(RevConfig):
+            unit, doc = FIELD_DOCS[f.name]
+            rows.append(dict(key=f.name, kind=f.type if isinstance(f.type, str) else f.type.__name__, unit=unit,
+                             default=repr(getattr(small, f.name)), range="checked by RevConfig", doc=doc))
+        return rows
 
     def caveats(self, table):
         """For summary.html: this REV's size and grains against the paper's REV (the ``paper`` preset)."""

@@ -39,12 +39,13 @@ def load(config, overrides=(), base_dir=None) -> cfgmod.RunConfig:
     return cfgmod.parse(data, base_dir=base, text=text + sources.dumps(data))
 
 
-def run(config, out, overrides=(), base_dir=None) -> Path:
+def run(config, out, overrides=(), base_dir=None, figures: bool = True) -> Path:
     """Run ``config`` (a TOML path, or a dict of its tables) into the directory ``out``; returns it.
-    ``overrides``: ``"table.key=value"`` strings, as ``--set``."""
+    ``overrides``: ``"table.key=value"`` strings, as ``--set``; ``figures=False`` skips figures/
+    (``python -m fvm plot DIR`` draws them later)."""
     if isinstance(config, (str, Path)) and base_dir is None:
-        return run_file(config, out, overrides=overrides)
-    return run_file(load(config, overrides, base_dir), out)
+        return run_file(config, out, overrides=overrides, figures=figures)
+    return run_file(load(config, overrides, base_dir), out, figures=figures)
 
 
 def read(path) -> dict:

@@ -49,7 +49,7 @@ def keys_of(cls) -> list:
     return [f for f in dataclasses.fields(cls) if "kind" in f.metadata]
 
 
-def _default(f):
+def field_default(f):
     if f.default is not dataclasses.MISSING:
         return f.default
     if f.default_factory is not dataclasses.MISSING:
@@ -62,7 +62,7 @@ def _read(t: Table, cls, attr: str, default=None, required: bool = False):
     unit and reason of a required key); ``default`` replaces the field's (``required``: none)."""
     f = next(f for f in dataclasses.fields(cls) if f.name == attr)
     m = f.metadata
-    d = MISSING if required else (_default(f) if default is None else default)
+    d = MISSING if required else (field_default(f) if default is None else default)
     need = "; ".join(x for x in (m["unit"], f"needed {m['needs']}" if m["needs"] else "") if x)
     if m["choices"]:
         return t.choice(m["name"] or attr, m["choices"], d, need)
@@ -85,7 +85,8 @@ class MeshConfig:
     zone_size: tuple = key(list, (1.0, 1.0, 1.0), unit="m", check=LENGTHS, needs='with kind = "column"',
                            doc="[dx, dy, dz] of a column's zones, each in [0.001, 1000] m; with [[layer]]: dx, dy, and "
                                "dz the zone height of a layer that gives neither zones nor zone_size")
-    counts: tuple | None = key(list, None, needs='with kind = "box" (required)', doc="zones along x, y, z")
+    counts: tuple | None = key(list, None, check=(None, "three integers > 0"), needs='with kind = "box" (required)',
+                               doc="zones along x, y, z")
     size: tuple | None = key(list, None, unit="m", check=LENGTHS, needs='with kind = "box" (required)',
                              doc="box size along x, y, z (zone sizes in [0.001, 1000] m)")
     file: str | None = key(str, None, needs='with kind = "file" (required)',
@@ -104,8 +105,8 @@ class SoilConfig:
 class LayerConfig:
     """One ``[[layer]]`` (given from the top down): its zones get its density, K0 and material."""
     thickness: float = key(float, check=positive, unit="m", needs="by every layer", doc="layer thickness")
-    zones: int = key(int, 0, check=positive, excludes="zone_size",
-                     doc="zones across the layer (each thickness / zones high); default: thickness / zone_size")
+    zones: int = key(int, 0, check=positive, excludes="zone_size", shown="thickness / zone_size",
+                     doc="zones across the layer (each thickness / zones high)")
     zone_size: float | None = key(float, None, unit="m", check=positive, excludes="zones",
                                   shown="[mesh] zone_size[2]",
                                   doc="zone height; thickness must hold a whole number of them")

@@ -33,17 +33,18 @@ class RunStopped(RuntimeError):
     """The run stopped on a signal after writing a safety checkpoint."""
 
 
-def run(config_path, out_dir, resume: bool = False, overrides=()) -> Path:
+def run(config_path, out_dir, resume: bool = False, overrides=(), figures: bool = True) -> Path:
     """Run ``config_path`` (a TOML file, or a validated ``RunConfig``: ``overrides`` then unused) into
     ``out_dir`` (``overrides``: ``"table.key=value"`` strings), or
     continue the run in ``out_dir`` from its checkpoint (``resume``). SIGTERM / SIGUSR1 are caught
     from the start: one that comes before shaking (packing preparation, equilibrium) stops the run
-    at its first checkpoint, one during shaking at the end of the current step (exit code 4)."""
+    at its first checkpoint, one during shaking at the end of the current step (exit code 4).
+    ``figures``: draw figures/ at the end (``python -m fvm plot DIR`` draws them later)."""
     with checkpoint.SafetySignals() as signals:
-        return _run(config_path, out_dir, resume, overrides, signals)
+        return _run(config_path, out_dir, resume, overrides, signals, figures)
 
 
-def _run(config_path, out_dir, resume, overrides, signals) -> Path:
+def _run(config_path, out_dir, resume, overrides, signals, figures=True) -> Path:
     out = Path(out_dir)
     results_path, checkpoint_path = out / "results.h5", out / checkpoint.NAME
     if resume:
@@ -155,8 +156,9 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
     print(f"shaking: {model.n_steps} steps of {model.dt:.3e} s in {describe_timing(breakdown)} wall", file=sys.stderr)
     model.material.close()
     write_paraview(results_path, out)
-    from ..io.plots import plot_run
-    plot_run(results_path, out / "figures")
+    if figures:   # (fvm.run(..., figures=False) in a parametric loop: `fvm plot DIR` draws them later)
+        from ..io.plots import plot_run
+        plot_run(results_path, out / "figures")
     return out
 
 

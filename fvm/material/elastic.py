@@ -103,6 +103,15 @@ class ElasticEngine:
     def zone_data(self, table, n_zones) -> dict:
         return {}
 
+    def reference(self) -> list[dict]:
+        """The [material] keys (docs/config.md)."""
+        return [dict(key="shear_modulus", kind="number", unit="Pa", default="required", range="> 0",
+                     doc="shear modulus G"),
+                dict(key="poisson", kind="number", default="0.3", range="(-1, 0.5)", doc="Poisson's ratio (gives K); "
+                     "excludes bulk_modulus"),
+                dict(key="bulk_modulus", kind="number", unit="Pa", default="from poisson", range="> 0",
+                     doc="bulk modulus K; excludes poisson")]
+
     def caveats(self, table) -> list[str]:
         return ["linear elasticity (verification engine): no plasticity, no pore-pressure build-up but the "
                 "undrained elastic response"]

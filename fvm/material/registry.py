@@ -90,6 +90,16 @@ def serve_worker(engine, table: dict) -> bool:
     return bool(serve is not None and serve(table))
 
 
+def reference_of(engine) -> list[dict]:
+    """The engine's [material] keys for docs/config.md (its optional ``reference()``): dicts with
+    ``key``, ``kind``, ``unit``, ``default``, ``range``, ``doc`` and ``per_zone`` (one material for
+    layers that differ in it: one of the engine's ``zone_keys``)."""
+    make = getattr(engine, "reference", None)
+    rows = [] if make is None else list(make())
+    zone = set(zone_keys_of(engine))
+    return [{"unit": "", "default": "", "range": "", "kind": "", **r, "per_zone": r["key"] in zone} for r in rows]
+
+
 def caveats_of(engine, table: dict) -> list[str]:
     """What a reader of an engine's results should know of this [material] table (the engine's
     optional ``caveats(table)``: e.g. the DEM REVs' size against the paper's), for summary.html."""
@@ -139,6 +149,9 @@ class _Lazy:
 
     def caveats(self, table):
         return caveats_of(self._load(), table)
+
+    def reference(self):
+        return [{k: v for k, v in r.items() if k != "per_zone"} for r in reference_of(self._load())]
 
     @property
     def cost_model(self):   # present only where the plug-in has one (cost_model_of tests for it)

@@ -96,7 +96,7 @@ def describe_record(c, motion) -> tuple[list[str], list[str]]:
     lines = [f"record: {mo.file}",
              f"  format {meta['format']}, units {units} ({said})",
              f"  {raw.npts} samples, dt {raw.dt:g} s, 0-{raw.duration:.3f} s; raw PGA "
-             + (f"{peak_file:.4g} {units} = " if units != "g" else "")
+             + (f"{peak_file:.4g} {units} = " if units == "cm/s2" else "")
              + f"{raw.pga / G_STANDARD:.4g} g = {raw.pga:.4g} m/s2 at t = {i_peak * raw.dt:.3f} s"]
     t0, t1 = meta.get("window", (0.0, motion.duration))
     how = (f"window [{mo.window[0]:g}, {mo.window[1]:g}] s" if mo.window is not None else
