@@ -7,7 +7,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 APT_PACKAGES := yade python3-h5py python3-meshio python3-pytest python3-tqdm python3-matplotlib \
                 python3-scipy python3-openpyxl python3-venv python3-pip python3-numba \
-                python3-mpi4py openmpi-bin
+                python3-mpi4py openmpi-bin python3-pandas
 PIP_PACKAGES := openseespy
 # ruff pinned: what it reports changes between versions (its rules: [tool.ruff] in pyproject.toml)
 LINT_PACKAGES := ruff==0.17.7
@@ -20,7 +20,8 @@ endif
 .PHONY: setup run test test-slow lint bench clean
 setup: .stamps/venv
 
-.stamps/apt:
+# on the Makefile: a package added to APT_PACKAGES is installed on a machine set up before it
+.stamps/apt: Makefile
 	@mkdir -p .stamps
 	@if ! dpkg -s $(APT_PACKAGES) >/dev/null 2>&1; then \
 	  export DEBIAN_FRONTEND=noninteractive; \
@@ -34,7 +35,7 @@ setup: .stamps/venv
 .stamps/venv: .stamps/apt pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv --system-site-packages $(VENV)
 	$(PY) -m pip install -q --no-deps -e .
-	$(PY) -c "import numpy, scipy, h5py, meshio, numba, matplotlib"
+	$(PY) -c "import numpy, scipy, h5py, meshio, numba, matplotlib, pandas"
 	$(PY) -m pip install -q $(PIP_PACKAGES) || echo "warning: pip could not install $(PIP_PACKAGES)"
 	@touch $@
 

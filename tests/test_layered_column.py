@@ -167,3 +167,19 @@ def test_a_layered_config_reads_back_from_its_text():
     c = parse()
     assert tomllib.loads(sources.dumps(tomllib.loads(THREE))) == tomllib.loads(THREE)
     assert [la.name for la in c.layers] == ["loose fill", "layer 2", "layer 3"] and c.mesh.zones == 13
+
+
+@pytest.mark.slow
+@pytest.mark.yade
+def test_the_layered_dem_column_runs_with_a_pool_per_rev_config(tmp_path):
+    """configs/column_layered_dem.toml (300-sphere REVs, Dr 0.45 / 0.60 / 0.75, the dense layer's REVs
+    with their own damping: two pools) for its first 0.05 s: each zone's REV at its layer's void ratio."""
+    import fvm
+    out = fvm.run(REPO / "configs/column_layered_dem.toml", tmp_path / "dem", overrides=["run.duration=0.05"],
+                  figures=False)
+    d = fvm.read(out)
+    n = d["zones/porosity"][0]
+    e = n / (1 - n)
+    target = np.r_[np.full(4, 0.70), np.full(3, 0.76), np.full(3, 0.82)]   # zones bottom to top
+    assert np.abs(e - target).max() < 0.01, e
+    assert np.all(np.isfinite(d["zones/effective_stress"])) and d["time"][-1] == pytest.approx(0.05, abs=0.006)

@@ -92,7 +92,7 @@ def check_lines(c, motion) -> list[str]:
     from the engine's cost model where it has one: no DEM start), the flow scheme, the layers, and
     the warnings (each line "warning: ...")."""
     from ..material.registry import available_engines, cost_model_of
-    from ..site.column import build_model, describe_flow, describe_host, describe_record
+    from ..site.column import build_model, describe_flow, describe_host, describe_record, material_groups
     lines, warnings = describe_record(c, motion)
     engine = available_engines()[c.engine]
     model = build_model(c, make=lambda table, n: cost_model_of(engine, table, n, 1) or engine.build(table, n))
@@ -107,6 +107,11 @@ def check_lines(c, motion) -> list[str]:
         keys = ", ".join(f"{k} = {v!r}" for k, v in la.material.items())
         lines.append(f"layer {i + 1} ({la.name}): {la.thickness:g} m in {la.zones} zones, density {la.density:g} "
                      f"kg/m3, K0 {la.k0:g}; [material] {keys}")
+    if c.layers:
+        groups = material_groups(c, model.mesh.n_zones)[0]
+        lines.append(f"materials: {len(groups)} (" + "; ".join(
+            f"zones {z.min()}-{z.max()}" for z, _ in groups) + "): layers share one where their [material] differs "
+            "only in the engine's per-zone keys")
     return lines + [f"warning: {w}" for w in (*c.warnings, *warnings)]
 
 

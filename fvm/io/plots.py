@@ -17,7 +17,7 @@ import numpy as np
 
 from ..material import measures as ms
 from ..site.motion import G_STANDARD
-from ..site.spectra import next_pow2, response_spectrum, transfer_function
+from ..site.spectra import fourier_amplitude, konno_ohmachi, next_pow2, response_spectrum, transfer_function
 from .results import read, shaking_direction
 
 MAX_DEPTHS = 12     # stress-path and p'(t) panels: every depth up to this many, else this many evenly spaced
@@ -26,6 +26,7 @@ P_FLOOR = 0.05      # the inertial number is masked where p' < P_FLOOR p'_0 (the
 #                     network to be quasi-static about (the same 5 % the summary counts zones with final p' below)
 PERIODS = np.geomspace(0.02, 2.0, 60)   # s, response spectra
 DAMPING = 0.05                          # of the response spectra
+TF_FLOOR = 0.02   # the transfer function is not drawn where the base's smoothed Fourier amplitude is below this x its peak
 
 
 def pyplot():
@@ -164,8 +165,7 @@ def layer_of_depth(d, depth) -> str:
 
 def _grid(plt, n, cols, width=3.2, height=2.3):
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(width * cols, height * rows + 0.6), squeeze=False,
-                             layout="constrained")
+    fig, axes = plt.subplots(rows, cols, figsize=(width * cols, height * rows + 0.6), squeeze=False)
     for ax in axes.ravel()[n:]:
         ax.set_visible(False)
     return fig, axes
@@ -175,7 +175,7 @@ def plot_stress_paths(runs, path, plt):
     """Per depth (rows, top down): the stress-strain path and the stress path, every run overlaid."""
     d0 = runs[0]
     picks, depth = depth_picks(d0), zone_depths(d0)
-    fig, axes = plt.subplots(len(picks), 2, figsize=(8.5, 1.9 * len(picks) + 0.8), squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(len(picks), 2, figsize=(8.5, 1.9 * len(picks) + 0.8), squeeze=False)
     for d in runs:
         zp = zone_paths(d)
         for row, k in enumerate(picks):
@@ -246,10 +246,14 @@ def plot_spectra(runs, path, plt):
         a1.loglog(PERIODS, response_spectrum(base, dt, PERIODS, DAMPING) / G_STANDARD, color=color, ls="--",
                   label=f"{d['label']}: base")
         length = len(top) * dt   # below 2 / length the record holds less than two cycles: not drawn
+        n_fft = 4 * next_pow2(len(top))
         f, ratio = transfer_function(top, base, dt, freqs=np.geomspace(max(0.5, 2 / length), min(50.0, 0.4 / dt), 200),
-                                     n_fft=4 * next_pow2(len(top)))
-        a2.semilogx(f, ratio, color=color, label=d["label"])
-        note = f"from {length:.2f} s of record: resolution {1 / length:.2g} Hz, drawn from {2 / length:.2g} Hz"
+                                     n_fft=n_fft)
+        fa, amp = fourier_amplitude(base, dt, n_fft)
+        weak = konno_ohmachi(fa, amp, f) < TF_FLOOR * amp.max()   # the base hardly moves there: a ratio of noise
+        a2.semilogx(f, np.where(weak, np.nan, ratio), color=color, label=d["label"])
+        note = (f"from {length:.2f} s of record: resolution {1 / length:.2g} Hz, drawn from {2 / length:.2g} Hz\n"
+                f"and where the base's amplitude is above {TF_FLOOR:.0%} of its peak")
     a1.set_xlabel("period (s)")
     a1.set_ylabel(f"PSA, {DAMPING:.0%} damped (g)")
     a1.legend(fontsize=7)
@@ -330,9 +334,13 @@ def plot_ru_profiles(d, path, plt):
 
 
 def save_figure(fig, path, plt):
-    """Write ``fig`` to ``path`` (PNG, 110 dpi) and beside it as PDF (vector), close it, return the PNG's path."""
-    if fig.get_layout_engine() is None:
-        fig.tight_layout()
+    """Write ``fig`` to ``path`` (PNG, 110 dpi) and beside it as PDF (vector), close it, return the PNG's path.
+    The layout is tight, below a suptitle where there is one (0.5 inch kept for it)."""
+    title, height = getattr(fig, "_suptitle", None), fig.get_figheight()
+    if title is not None:
+        title.set_y(1 - 0.08 / height)
+        title.set_verticalalignment("top")
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.4 / height) if title is not None else None)
     fig.savefig(path, dpi=110)
     fig.savefig(Path(path).with_suffix(".pdf"))
     plt.close(fig)

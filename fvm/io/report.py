@@ -34,11 +34,11 @@ def zone_picks(n_zones: int) -> dict:
 
 
 RU_UNDER_P_WAVE = (
-    "r_u = (u - u0) / sigma'_v0 above 1 under a vertical P-wave is not liquefaction: the undrained pore water "
-    "(Biot modulus M, far stiffer than the skeleton) carries most of each pulse of total vertical stress the wave "
-    "brings, so u swings by more than sigma'_v0 where sigma'_v0 is small (near the surface) and below u0 in "
-    "extension, while p' may stay near its initial value. Read liquefaction from p' (the zones whose final p' is "
-    "below 5 % of the initial, the p' figures), not from r_u.")
+    "r_u = (u - u0) / sigma'_v0 above 1 under a vertical P-wave does not by itself mean liquefaction: the "
+    "undrained pore water (Biot modulus M, far stiffer than the skeleton) carries most of each pulse of total "
+    "vertical stress the wave brings, so u swings by more than sigma'_v0 where sigma'_v0 is small (near the "
+    "surface), and below u0 in extension, whatever the skeleton does. The effective stress tells: read p' (the "
+    "p'(t) figure, and the zones whose final p' is below 5 % of the initial) rather than r_u.")
 
 
 def config_of(d) -> dict:
