@@ -90,6 +90,29 @@ def serve_worker(engine, table: dict) -> bool:
     return bool(serve is not None and serve(table))
 
 
+def reference_of(engine) -> list[dict]:
+    """The engine's [material] keys for docs/config.md (its optional ``reference()``): dicts with
+    ``key``, ``kind``, ``unit``, ``default``, ``range``, ``doc`` and ``per_zone`` (one material for
+    layers that differ in it: one of the engine's ``zone_keys``)."""
+    make = getattr(engine, "reference", None)
+    rows = [] if make is None else list(make())
+    zone = set(zone_keys_of(engine))
+    return [{"unit": "", "default": "", "range": "", "kind": "", **r, "per_zone": r["key"] in zone} for r in rows]
+
+
+def caveats_of(engine, table: dict) -> list[str]:
+    """What a reader of an engine's results should know of this [material] table (the engine's
+    optional ``caveats(table)``: e.g. the DEM REVs' size against the paper's), for summary.html."""
+    make = getattr(engine, "caveats", None)
+    return [] if make is None else list(make(table))
+
+
+def zone_keys_of(engine) -> tuple:
+    """The [material] keys an engine takes per zone through ``zone_data`` (its optional
+    ``zone_keys``; e.g. ``relative_density``): layers that differ only in them share one material."""
+    return tuple(getattr(engine, "zone_keys", ()))
+
+
 def available_engines() -> dict[str, Engine]:
     engines = {"elastic": ElasticEngine()}
     for ep in entry_points(group=GROUP):
@@ -119,6 +142,16 @@ class _Lazy:
 
     def serve_worker(self, table):
         return serve_worker(self._load(), table)
+
+    @property
+    def zone_keys(self):
+        return zone_keys_of(self._load())
+
+    def caveats(self, table):
+        return caveats_of(self._load(), table)
+
+    def reference(self):
+        return [{k: v for k, v in r.items() if k != "per_zone"} for r in reference_of(self._load())]
 
     @property
     def cost_model(self):   # present only where the plug-in has one (cost_model_of tests for it)
