@@ -130,6 +130,10 @@ class Pool:
         self.packing_info = sorted((m for r in replies if r for m in r["meta"]), key=lambda m: m["zone"])
         self._stress = g["stress"].copy()
 
+    def provenance(self) -> list[dict]:
+        """Each zone's packing (rev_yade.packing.identity): key, e, stress reached, coordination, mu_c."""
+        return [dict(zone=int(m["zone"]), **m["identity"]) for m in self.packing_info]
+
     def step(self, strain_rate: np.ndarray, dt: float, spin: np.ndarray | None = None) -> np.ndarray:
         """Advance every REV by dt (s) under velocity gradient strain_rate + spin; return the
         homogenised effective stress [nz,3,3] (Pa, tension-positive)."""

@@ -116,11 +116,11 @@ def fabric(rev) -> dict:
     nn = np.einsum("ci,cj->cij", n, n)
     F = nn.mean(axis=0)
     Fw = np.einsum("c,cij->ij", f, nn) / f.sum()
-    inv = lambda a: float(np.sqrt(1.5) * np.linalg.norm(a - np.trace(a) / 3 * np.eye(3)))  # noqa: E731
     lateral = f * l * (n[:, 0] ** 2 + n[:, 1] ** 2) / 2
     order = np.argsort(lateral)[::-1]
     half = int(np.searchsorted(np.cumsum(lateral[order]), 0.5 * lateral.sum())) + 1
-    return dict(out, fabric=F.tolist(), fabric_weighted=Fw.tolist(), anisotropy=inv(F), anisotropy_weighted=inv(Fw),
+    return dict(out, fabric=F.tolist(), fabric_weighted=Fw.tolist(), anisotropy=deviatoric_invariant(F),
+                anisotropy_weighted=deviatoric_invariant(Fw),
                 horizontal_share=float(np.mean(np.abs(n[:, 2]) < np.sqrt(0.5))),
                 lateral_half_carriers=half / len(f), lateral_carriers_nz=float(np.abs(n[order[:half], 2]).mean()))
 

@@ -1,6 +1,7 @@
 """REV microstructure (issue 25): fabric and coordination of hand-built packings, the energy budget,
 snapshots (YADE scene and VTU), the yade-launched pool. docs/microstructure.md."""
 import gzip
+import os
 import shutil
 import subprocess
 import sys
@@ -248,6 +249,14 @@ def test_a_column_run_records_the_microstructure_and_snapshots_without_changing_
     for key in plain:
         if key != "attrs":
             assert np.array_equal(plain[key], extra[key], equal_nan=True), key
+    # each zone's packing is named in results.h5 (a seed does not pin one): its key is a packing in
+    # the cache whose own record has the e reported
+    cache = Path(os.environ["GEOMS_CACHE"])
+    origin = json.loads(plain["attrs"]["provenance"])
+    assert [r["zone"] for r in origin] == [0, 1, 2]
+    for r in origin:
+        meta = json.loads((cache / f"{r['key']}.json").read_text())["meta"]
+        assert r["e"] == meta["e"] and r["coordination"] > 0 and r["mechanical_coordination"] > 0
     n = len(extra["time"])
     assert extra["zones/fabric"].shape == (n, 3, 3, 3) and extra["zones/sliding_fraction"].shape == (n, 3)
     assert np.all(extra["zones/work_input"][0] == 0) and np.all(extra["zones/dissipation_friction"][-1] > 0)

@@ -19,7 +19,7 @@ from ..core.model import Model
 from ..io.paraview import write_paraview
 from ..io.report import describe_timing
 from ..io.results import ResultsWriter, n_rows
-from ..material.protocol import MaterialLost, diagnostics_of, timing_of
+from ..material.protocol import MaterialLost, diagnostics_of, provenance_of, timing_of
 from ..material.registry import available_engines, serve_worker
 from ..site.column import (attach_base_motion, build_model, describe_flow, describe_motion, describe_record,
                            history_nodes, prepare_motion)
@@ -92,12 +92,14 @@ def _run(config_path, out_dir, resume, overrides, signals, figures=True) -> Path
         print(f"equilibrium after {steps} steps (unbalanced-force ratio < {ratio})", file=sys.stderr)
         every = c.checkpoint_every or checkpoint.derive_every(model, c.checkpoint_minutes, c.output_interval)
         schedule = checkpoint.Schedule(max(1, int(round(c.output_interval / model.dt))), every, model.time + every)
+        origin = provenance_of(model.material)   # e.g. each DEM zone's packing (key, e, coordination)
         writer = ResultsWriter(results_path, model.mesh, nodes, c.text, {"engine": c.engine},
                                attrs={"config_dir": str(c.base_dir.resolve()),
                                       "checkpoint_every": every, "record_every_steps": schedule.record_every,
                                       "motion": describe_motion(motion),
                                       "record_time_offset": 0.0 if motion is None else motion.meta.get("window", (0.0,))[0],
-                                      **({"layers": describe_layers(c)} if c.layers else {})})
+                                      **({"layers": describe_layers(c)} if c.layers else {}),
+                                      **({"provenance": json.dumps(origin)} if origin else {})})
         if motion is not None:
             writer.write_input(motion.time, motion.acc)
         if c.output.microstructure:   # the energy budget counts from the first row

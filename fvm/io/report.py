@@ -169,14 +169,31 @@ def summary(run_dirs, out_dir) -> Path:
     images += "".join(f'<h2>REV force networks: {esc(name)}</h2><p><a href="{esc(rel)}">'
                       f'<img src="{esc(rel)}" style="max-width:100%"></a></p>'
                       for name, f in networks if f.is_file() for rel in [os.path.relpath(f, out)])
+    origins = "".join(provenance_table(d) for d in runs)
     page = out / "summary.html"
     page.write_text(f"<html><head><meta charset='utf-8'><title>column comparison</title></head><body>"
                     f"<h1>Seismic column: {' vs '.join(esc(d['label']) for d in runs)}</h1>"
                     f"<table border=1 cellspacing=0 cellpadding=4><tr>{head}</tr>{table}</table>"
                     f"<h2>What differs between the configs</h2>{diff_html}"
-                    f"<h2>Caveats</h2><ul>{notes}</ul><h2>Figures</h2>{images}</body></html>")
+                    f"<h2>Caveats</h2><ul>{notes}</ul>{origins}<h2>Figures</h2>{images}</body></html>")
     (out / "summary.json").write_text(json.dumps(rows, indent=2))
     return page
+
+
+def provenance_table(d) -> str:
+    """An HTML table of what each zone's initial state came from (results.h5 attribute ``provenance``:
+    a DEM zone's packing, key, e and coordination, since a seed does not pin a packing), or ''."""
+    rows = json.loads(d.get("attrs", {}).get("provenance", "[]") or "[]")
+    if not rows:
+        return ""
+    depth = zone_depths(d)
+    cols = [("zone", "zone"), ("key", "packing key"), ("e", "e"), ("coordination", "coordination (geometric)"),
+            ("mechanical_coordination", "coordination (mechanical)"), ("mu_c", "mu_c"), ("prepared_by", "prepared by")]
+    fmt = lambda v: f"{v:.4f}" if isinstance(v, float) else str(v)  # noqa: E731
+    body = "".join("<tr>" + f"<td>{depth[r['zone']]:.2f}</td>" + "".join(
+        f"<td>{html.escape(fmt(r.get(k, '')))}</td>" for k, _ in cols) + "</tr>" for r in rows)
+    return (f"<h2>Initial states: {html.escape(d['label'])}</h2><table border=1 cellspacing=0 cellpadding=4>"
+            "<tr><th>depth (m)</th>" + "".join(f"<th>{t}</th>" for _, t in cols) + f"</tr>{body}</table>")
 
 
 def redraw(directory) -> list[Path]:

@@ -110,6 +110,18 @@ class NominalCost(Protocol):
         """A deterministic cost (s) of one ``step`` of all zones, never a timing."""
 
 
+@runtime_checkable
+class Provenance(Protocol):
+    def provenance(self) -> list[dict]:
+        """Per zone, what its initial state came from (JSON-able; a DEM zone: its packing's key, e,
+        coordination): what a figure of the run must name, since a seed does not pin a packing."""
+
+
+def provenance_of(material) -> list | None:
+    """The material's provenance, or None where it has none."""
+    return material.provenance() if isinstance(material, Provenance) else None
+
+
 def diagnostics_of(material) -> dict | None:
     """The material's diagnostics, or None where it has none."""
     return material.diagnostics() if isinstance(material, Diagnostics) else None

@@ -1,0 +1,89 @@
+"""The default DEM column (configs/column_default_dem.toml: 10 x 300 spheres, model 1 x 100, Gilroy #1
+at 0.8 g, the strongest 0.5 s) with one REV choice changed at a time (issue 23: which REV the column
+can trust), and the paper's statements checked on each: does p' rise first at every level, how
+many zones reach p' ~ 0, the peak accelerations, the top zone's strain. Each run names its packings.
+
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/dem_column_variants.py --out runs/column_variants \
+        --variants default walls preshear2 n1000          # --report for the table
+
+A variant whose run directory holds results.h5 is not re-run. p' ~ 0: below 5 % of p'0. "First
+move": the sign of p' - p'0 when |p'/p'0 - 1| first exceeds 5 %. Compression-positive in the table.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO))
+from fvm.app.api import read, run  # noqa: E402
+from fvm.io.plots import zone_depths  # noqa: E402
+from fvm.material import measures as ms  # noqa: E402
+from fvm.site.motion import G_STANDARD  # noqa: E402
+
+CONFIG = REPO / "configs" / "column_default_dem.toml"
+VARIANTS = {
+    "default": [],
+    "walls": ["material.boundary=walls"],                     # the paper's six rigid walls
+    "preshear2": ["material.preshear=2"],                     # two drained unload-reload cycles after consolidation
+    "isotropic": ["material.compaction=isotropic"],           # compacted isotropically, then consolidated to K0
+    "e072": ["material.relative_density=0.70"],               # e0 0.72: the REV's CSL lies ~0.05 below Toyoura's
+    "n1000": ["material.n_particles=1000"],
+    "scale10": ["material.scale=10"],
+}
+P_ZERO, MOVE = 0.05, 0.05
+
+
+def metrics(d) -> dict:
+    p = d["zones/mean_effective_stress"]            # compression-positive (Pa)
+    ratio = p / p[0]
+    depth = zone_depths(d)
+    order = np.argsort(-depth)                       # bottom to top
+    first = []
+    for k in order:
+        moved = np.nonzero(np.abs(ratio[:, k] - 1) > MOVE)[0]
+        first.append("-" if not len(moved) else "up" if ratio[moved[0], k] > 1 else "down")
+    acc = np.abs(d["nodes/acceleration"][..., 2]).max(0) / G_STANDARD
+    ea = 100 * np.abs(ms.axial_strain(d["zones/strain"])).max(0)
+    top = int(np.argmin(depth))
+    origin = json.loads(d["attrs"].get("provenance", "[]") or "[]")
+    return {"first move of p' (bottom to top)": " ".join(first),
+            "zones with p' ~ 0 at some time / at the end": f"{int((ratio <= P_ZERO).any(0).sum())} / "
+                                                           f"{int((ratio[-1] <= P_ZERO).sum())}",
+            "max p'/p'0 (bottom to top)": np.round(ratio.max(0)[order], 2).tolist(),
+            "final p'/p'0 (bottom to top)": np.round(ratio[-1][order], 3).tolist(),
+            "peak |a_z| (g), recorded nodes bottom to top": np.round(acc, 3).tolist(),
+            "max |eps_a| (%) (bottom to top)": np.round(ea[order], 2).tolist(),
+            "top zone max |eps_a| (%)": round(float(ea[top]), 2),
+            "packings (zone: key, e, z mechanical)": [f"{r['zone']}: {r['key'][:8]} {r['e']:.4f} "
+                                                      f"{r['mechanical_coordination']:.2f}" for r in origin]}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", type=Path, default=Path("runs/column_variants"))
+    ap.add_argument("--variants", nargs="+", default=["default", "walls"], choices=tuple(VARIANTS))
+    ap.add_argument("--set", action="append", default=[], help="extra overrides for every variant")
+    ap.add_argument("--report", action="store_true")
+    a = ap.parse_args(argv)
+    rows = {}
+    for name in a.variants:
+        where = a.out / name
+        if not a.report and not (where / "results.h5").is_file():
+            print(f"[variants] {name}: {' '.join(VARIANTS[name] + a.set) or '(as configured)'}", flush=True)
+            run(CONFIG, where, overrides=VARIANTS[name] + a.set, figures=False)
+        if (where / "results.h5").is_file():
+            rows[name] = metrics(read(where))
+            (where / "metrics.json").write_text(json.dumps(rows[name], indent=1))
+    for name, r in rows.items():
+        print(f"\n## {name}: {' '.join(VARIANTS[name] + a.set) or 'configs/column_default_dem.toml'}")
+        for k, v in r.items():
+            print(f"- {k}: {v}")
+
+
+if __name__ == "__main__":
+    main()
