@@ -110,9 +110,17 @@ class Rev:
         return rev
 
     def load_bytes(self, data: bytes, damping: float | None = None):
+        """Load scene bytes into this REV's scene, its interactions in the order of their ids
+        (``serializeSorted``: scenes saved before issue 24 are saved once more and reloaded so).
+        The interaction loop then walks the spheres' memory in order instead of at random: at
+        3000-7000 spheres a DEM step costs 1/1.2-1/1.4 of what it did (docs/rev_yade.md, "DEM step
+        cost"). Only the order in which contact forces are summed changes (round-off)."""
         y = _y()
         self.activate()
         y.O.stringToScene(bytes(data))
+        if not y.O.interactions.serializeSorted:
+            y.O.interactions.serializeSorted = True
+            y.O.stringToScene(y.O.sceneToString())
         self.meta = json.loads(y.O.tags["rev_meta"])
         self._grad = _np3(y.O.cell.velGrad) if y.O.periodic else None
         self._cache_bodies()
@@ -161,6 +169,7 @@ class Rev:
         grain, wallmat = materials(cfg)
         O.materials.append(grain)
         sp = y.pack.SpherePack()
+        O.interactions.serializeSorted = True   # saved in the order of the ids (see load_bytes)
         if periodic:
             O.periodic = True
             O.cell.hSize = _m3(np.eye(3) * side)

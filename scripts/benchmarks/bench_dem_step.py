@@ -3,8 +3,9 @@ of today's engine settings against another tree's (issue 24). Prints tables, wri
 
 Cases (packings from the cache, prepared if missing; model 1 x 10, 100 kPa isotropic):
 ``p300``, ``p3000`` (periodic, e0 0.65), ``p7000`` (the cached 875-sphere packing tiled 2 x 2 x 2
-in a periodic cell twice its size, relaxed, then cached itself: same recipe and contact
-statistics, 7000 spheres without a 7000-sphere preparation), ``w300``, ``w1000`` (walls, e0 0.80).
+in a periodic cell twice its size and relaxed: the same recipe and contact statistics without a
+7000-sphere preparation; cached under the 7000-sphere packing's key, its JSON naming the tiling),
+``w300``, ``w1000`` (walls, e0 0.80).
 States: ``rest`` (the cost bench's column-like isochoric gradient, 0.1 /s, new every 49 DEM steps)
 and ``liquefying`` (stand-in for a liquefied REV: the box expanded until p' < 2 % of p0, then
 isochoric extension at 1e-6 per DEM step, reversed every 1000 steps: few contacts, grains moving).
@@ -12,6 +13,7 @@ isochoric extension at 1e-6 per DEM step, reversed every 1000 steps: few contact
     OMP_NUM_THREADS=1 .venv/bin/python scripts/benchmarks/bench_dem_step.py --profile [--cases p300,p3000]
     ... --callgrind [--cases ...] [--states rest]  # instructions per particle-step, per engine and functor
     ... --throughput --ref TREE [--rounds 5]       # particle-steps per CPU second, this tree vs TREE
+    ... --ab sorted|hugepages [--rounds 8]         # two loads of one packing in one process, alternating
 
 ``--profile``: YADE's engine timing (``O.timingEnabled``; NewtonIntegrator's own checkpoints),
 CPU seconds per DEM step, interactions visited and real, collider runs, coordination, p'.
@@ -64,20 +66,24 @@ SYMBOLS = {
 
 # ------------------------------------------------------------------ packings (this tree)
 def packing_bytes(case: str) -> tuple[bytes, dict]:
-    """(scene bytes, RevConfig fields) of a case's packing: loaded from the cache, prepared (or
-    tiled and relaxed) and cached if missing."""
+    """(scene bytes, RevConfig fields) of a case's packing: loaded from the cache, prepared if
+    missing. A tiled case's scene is cached under the key of the tiled size's packing (so that a
+    pool asking for that packing, bench_rev.py --n 7000, loads it), its JSON naming the tiling."""
     from rev_yade import testing
-    from rev_yade.packing import check_goal, load_or_prepare
+    from rev_yade.packing import check_goal, load_or_prepare, publish
     n, boundary, e0, tiles = CASES[case]
-    cfg = testing.test_config(boundary, n_particles=n)
-    rev, _ = load_or_prepare(cfg, testing.ISO, e0, 1)
-    if not tiles:
-        return rev.to_bytes(), cfg.to_dict()
-    key = cfg.packing_key(check_goal(cfg, testing.ISO), e0, 1)
-    path = cfg.cache_path() / f"bench-tiled{tiles}-{key}.scene"
-    if not path.exists():
-        path.write_bytes(tile(rev, tiles))
-    return path.read_bytes(), dict(cfg.to_dict(), n_particles=n * tiles ** 3)
+    big = testing.test_config(boundary, n_particles=n * (tiles or 1) ** 3)
+    goal = check_goal(big, testing.ISO)
+    scene = big.cache_path() / f"{big.packing_key(goal, e0, 1)}.scene"
+    if tiles and not scene.exists():
+        small = testing.test_config(boundary, n_particles=n)
+        rev, _ = load_or_prepare(small, testing.ISO, e0, 1)
+        data = tile(rev, tiles)
+        meta = dict(rev.meta, n=big.n_particles, tiled_from=small.packing_key(goal, e0, 1), tiles=tiles)
+        publish(big.cache_path(), scene.stem, data, json.dumps(dict(config=big.to_dict(), meta=meta), indent=1))
+    if not scene.exists():
+        load_or_prepare(big, testing.ISO, e0, 1)
+    return scene.read_bytes(), big.to_dict()   # as stored: a tree loads them its own way
 
 
 def tile(rev, k: int, relax: int = 3000) -> bytes:
@@ -222,8 +228,8 @@ def apply_variant(O, v: str) -> None:
 
 
 def run_child(job: dict, tree: str | None = None, valgrind: str | None = None) -> dict:
-    """Run `child` in a fresh process started as a worker is (this tree's `worker_env`, or TREE's
-    rev_yade with a plain environment), under callgrind if ``valgrind`` (its output file)."""
+    """Run `child` in a fresh process (TREE's rev_yade if given), under callgrind if ``valgrind``
+    (its output file)."""
     import pickle
     with tempfile.TemporaryDirectory() as d:
         f = Path(d) / "job.pkl"
@@ -232,13 +238,7 @@ def run_child(job: dict, tree: str | None = None, valgrind: str | None = None) -
         if valgrind:
             cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={valgrind}",
                    "--toggle-collect=yade::pyOmega::step()"] + cmd
-        if tree:   # as TREE's launcher starts a worker (before issue 24: no huge pages)
-            env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=tree)
-            if "hugetlb" in env.get("GLIBC_TUNABLES", ""):
-                env.pop("GLIBC_TUNABLES")
-        else:      # as this tree's pool starts a worker
-            from rev_yade.yadeenv import worker_env
-            env = worker_env()
+        env = dict(os.environ, OMP_NUM_THREADS="1", **({"PYTHONPATH": tree} if tree else {}))
         out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tree or os.getcwd())
         lines = [x for x in out.stdout.splitlines() if x.startswith("{")]
         if out.returncode or not lines:
@@ -341,6 +341,83 @@ def throughput(cases, states, ref: str, rounds: int) -> list[dict]:
     return out
 
 
+def load_unsorted(cfg, data: bytes):
+    """A `Rev` loaded as before issue 24: the interactions in the order the bytes hold them."""
+    from rev_yade.scene import Rev, _np3
+    O = rev_y().O
+    rev = Rev._fresh(cfg)
+    O.stringToScene(bytes(data))
+    rev.meta = json.loads(O.tags["rev_meta"])
+    rev._grad = _np3(O.cell.velGrad) if O.periodic else None
+    rev._cache_bodies()
+    rev.newton.damping = cfg.damping
+    return rev
+
+
+def ab_child(job: str) -> None:
+    """--ab in one process: scene A and scene B from the same bytes, stepped alternately (rest
+    state), particle-steps per CPU second of each, ratio B/A per round. ``sorted``: A as the bytes
+    hold the interactions, B as `Rev.load_bytes` orders them. ``hugepages`` (this process started
+    with GLIBC_TUNABLES=glibc.malloc.hugetlb=1): A on transparent huge pages, B loaded after THP
+    is disabled for the process (prctl PR_SET_THP_DISABLE), on 4 kB pages."""
+    import ctypes
+    import pickle
+    with open(job, "rb") as f:
+        j = pickle.load(f)
+    from rev_yade.config import RevConfig
+    from rev_yade.scene import Rev
+    cfg = RevConfig(**j["config"])
+
+    def huge_kb():
+        return int(next(x for x in open("/proc/self/smaps_rollup") if x.startswith("AnonHugePages")).split()[1])
+    if j["what"] == "sorted":
+        a, b = load_unsorted(cfg, j["blob"]), Rev.from_bytes(cfg, j["blob"], damping=cfg.damping)
+    else:
+        a = load_unsorted(cfg, j["blob"])
+        h = huge_kb()
+        if ctypes.CDLL(None).prctl(41, 1, 0, 0, 0) != 0:
+            raise OSError("prctl(PR_SET_THP_DISABLE) failed")
+        b = load_unsorted(cfg, j["blob"])
+        j["huge_kB"] = [h, huge_kb()]
+    n = len(a.sphere_ids)
+    steps = max(200, int(j["particle_steps"] / n))
+    for r in (a, b):
+        r.activate()
+        drive(r, "rest", 0, j["warm"])
+    rates = {"A": [], "B": []}
+    for k in range(j["rounds"]):
+        for name, r in (("A", a), ("B", b)) if k % 2 == 0 else (("B", b), ("A", a)):
+            r.activate()
+            c = time.process_time()
+            drive(r, "rest", j["warm"] + k * steps, steps)
+            rates[name].append(n * steps / (time.process_time() - c))
+    ratio = np.array(rates["B"]) / np.array(rates["A"])
+    print(json.dumps(dict(n=n, steps=steps, A=rates["A"], B=rates["B"], ratios=ratio.tolist(),
+                          ratio_median=float(np.median(ratio)), huge_kB=j.get("huge_kB"), load=os.getloadavg())))
+
+
+def ab(cases, what: str, rounds: int) -> list[dict]:
+    import pickle
+    out = []
+    for case in cases:
+        j = job(case, "rest", what=what, rounds=rounds, warm=300)
+        env = dict(os.environ, OMP_NUM_THREADS="1")
+        if what == "hugepages":
+            env["GLIBC_TUNABLES"] = "glibc.malloc.hugetlb=1"
+        with tempfile.TemporaryDirectory() as d:
+            f = Path(d) / "job.pkl"
+            f.write_bytes(pickle.dumps(j))
+            res = subprocess.run([sys.executable, str(HERE), "--ab-child", str(f)], capture_output=True, text=True,
+                                 env=env, check=True)
+        r = json.loads([x for x in res.stdout.splitlines() if x.startswith("{")][-1])
+        r.update(case=case, what=what)
+        out.append(r)
+        print(f"{case} --ab {what}: B/A x{r['ratio_median']:.3f} (rounds {np.round(r['ratios'], 2).tolist()}; "
+              f"A {np.median(r['A']):.3g}, B {np.median(r['B']):.3g} particle-steps per CPU s); huge pages "
+              f"{r['huge_kB']} kB; load {r['load'][0]:.1f}", flush=True)
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--profile", action="store_true")
@@ -354,10 +431,15 @@ def main():
     ap.add_argument("--variant", action="append", default=[], help="engine setting over the loaded scene's "
                     "(apply_variant), repeatable: --profile / --callgrind only")
     ap.add_argument("--out", default="runs/bench/dem_step.json")
+    ap.add_argument("--ab", choices=("sorted", "hugepages"), help="two scenes from the same bytes in one "
+                    "process, stepped alternately (ab_child)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
+    ap.add_argument("--ab-child", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.child:
         return child(a.child)
+    if a.ab_child:
+        return ab_child(a.ab_child)
     cases, states = a.cases.split(","), a.states.split(",")
     res = dict(command=" ".join(sys.argv), date=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                load_start=os.getloadavg())
@@ -369,6 +451,8 @@ def main():
         if not a.ref:
             ap.error("--throughput needs --ref TREE")
         res["throughput"] = throughput(cases, states, a.ref, a.rounds)
+    if a.ab:
+        res["ab"] = ab(cases, a.ab, a.rounds)
     res["load_end"] = os.getloadavg()
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(res, indent=1))

@@ -1,7 +1,6 @@
 """Physics check of a change to the REV's DEM step (issue 24): the undrained cyclic test of
 `rev_cyclic.py` (Dr 0.59, CSR 0.163, 300 spheres, model 1 x 10) run by this tree and by TREE (a
-``git archive`` of another commit), each in its own process from its own directory: this tree in
-the environment the pool gives its workers (`rev_yade.yadeenv.worker_env`), TREE in a plain one.
+``git archive`` of another commit), each in its own process from its own directory.
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_engine_check.py --ref TREE --cycles 3 --out runs/engine_check
     ... --ref TREE --cycles 6 --seeds 1 2 3          # for a change that is not exact
@@ -22,8 +21,6 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-
-from rev_yade.yadeenv import worker_env
 
 ROOT = Path(__file__).resolve().parents[2]
 CASE, CSR, P0 = "cyclic_Dr0.59_CSR0.163", 0.163, 60e3
@@ -66,10 +63,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     report = {"ref": str(a.ref), "cycles": a.cycles, "seeds": {}}
     for seed in a.seeds:
-        # this tree as its workers run (`worker_env`: huge pages); TREE in a plain environment
-        plain = {k: v for k, v in os.environ.items() if k != "GLIBC_TUNABLES"}
-        new = run(ROOT, a.out / f"new_s{seed}", seed, a.cycles, worker_env())
-        ref = run(a.ref.resolve(), a.out / f"ref_s{seed}", seed, a.cycles, plain)
+        new = run(ROOT, a.out / f"new_s{seed}", seed, a.cycles, dict(os.environ))
+        ref = run(a.ref.resolve(), a.out / f"ref_s{seed}", seed, a.cycles, dict(os.environ))
         report["seeds"][seed] = r = compare(new, ref)
         print(f"seed {seed}: bit-identical {r['bit_identical']} ({r['datasets']} datasets; differing: "
               f"{r['differing'][:6]}), max |dp'|/p'0 {r['max_dp_over_p0']:.2e}, max |dq|/amp {r['max_dq_over_amp']:.2e}, "
