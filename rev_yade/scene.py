@@ -112,9 +112,10 @@ class Rev:
     def load_bytes(self, data: bytes, damping: float | None = None):
         """Load scene bytes into this REV's scene, its interactions in the order of their ids
         (``serializeSorted``: scenes saved before issue 24 are saved once more and reloaded so).
-        The interaction loop then walks the spheres' memory in order instead of at random: at
-        3000-7000 spheres a DEM step costs 1/1.2-1/1.4 of what it did (docs/rev_yade.md, "DEM step
-        cost"). Only the order in which contact forces are summed changes (round-off)."""
+        The interaction loop then meets the spheres in the order of their ids instead of at random:
+        1.2-1.3 x the particle-steps per CPU second at 3000-7000 spheres, 1.0 x at 300
+        (docs/rev_yade.md, "DEM step cost (issue 24)"). Only the order in which contact forces are
+        summed changes (round-off; 6 cycles of the undrained cyclic test within 0.25 % of p'0)."""
         y = _y()
         self.activate()
         y.O.stringToScene(bytes(data))

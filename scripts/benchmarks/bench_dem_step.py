@@ -14,6 +14,7 @@ isochoric extension at 1e-6 per DEM step, reversed every 1000 steps: few contact
     ... --callgrind [--cases ...] [--states rest]  # instructions per particle-step, per engine and functor
     ... --throughput --ref TREE [--rounds 5]       # particle-steps per CPU second, this tree vs TREE
     ... --ab sorted|hugepages [--rounds 8]         # two loads of one packing in one process, alternating
+    ... --scaled-law THROUGHPUT_JSON OUT           # the cost law with the measured gain (GEOMS_COST_LAW)
 
 ``--profile``: YADE's engine timing (``O.timingEnabled``; NewtonIntegrator's own checkpoints),
 CPU seconds per DEM step, interactions visited and real, collider runs, coordination, p'.
@@ -206,8 +207,8 @@ def child(job: str) -> None:
 def apply_variant(O, v: str) -> None:
     """One engine setting over the loaded scene's (--variant): ``verlet=X`` (collider verletDist),
     ``interv=K`` (targetInterv), ``nowarn`` (NewtonIntegrator.warnNoForceReset off), ``noboxes``
-    (periodic: the box functors dropped), ``sorted`` (the interactions re-serialised sorted: a
-    scene round trip with serializeSorted)."""
+    (periodic: the box functors dropped), ``sorted`` (a scene round trip with serializeSorted: the
+    interactions in the order of their ids), ``reload`` (the same round trip, order kept)."""
     name, _, val = v.partition("=")
     col = next(e for e in O.engines if "Collider" in type(e).__name__)
     if name == "verlet":
@@ -220,8 +221,8 @@ def apply_variant(O, v: str) -> None:
         il = next(e for e in O.engines if type(e).__name__ == "InteractionLoop")
         col.boundDispatcher.functors = [f for f in col.boundDispatcher.functors if "Box" not in type(f).__name__]
         il.geomDispatcher.functors = [f for f in il.geomDispatcher.functors if "Box" not in type(f).__name__]
-    elif name == "sorted":
-        O.interactions.serializeSorted = True
+    elif name in ("sorted", "reload"):   # a scene round trip, with or without ordering by ids
+        O.interactions.serializeSorted = name == "sorted"
         O.stringToScene(O.sceneToString())
     else:
         raise ValueError(f"unknown variant {v!r}")
@@ -318,16 +319,18 @@ def callgrind(cases, states, tree=None, variants=(), steps=40) -> list[dict]:
     return out
 
 
-def throughput(cases, states, ref: str, rounds: int) -> list[dict]:
-    """Particle-steps per CPU second, this tree and REF alternating (one process each), paired."""
-    out = []
+def throughput(cases, states, ref: str, rounds: int, variants=(), ref_variants=(), out=None, save=None) -> list[dict]:
+    """Particle-steps per CPU second, this tree and REF alternating (one process each), paired;
+    ``variants`` / ``ref_variants`` (apply_variant) over this tree's / REF's loaded scene. ``out``:
+    a list the rows are appended to as they come (main writes it after each)."""
+    out = [] if out is None else out
     for case in cases:
         for state in states:
             j = job(case, state)
             runs = {"new": [], "ref": []}
             for k in range(rounds):
                 for name, tree in (("ref", ref), ("new", None)) if k % 2 else (("new", None), ("ref", ref)):
-                    runs[name].append(run_child(j, tree))
+                    runs[name].append(run_child(dict(j, variants=ref_variants if tree else variants), tree))
                 rate = {x: runs[x][-1]["particle_steps_per_cpu_s"] for x in runs}
                 print(f"{case} {state} round {k}: new {rate['new']:.4g}, ref {rate['ref']:.4g} -> "
                       f"x{rate['new'] / rate['ref']:.3f}; load {os.getloadavg()[0]:.1f}", flush=True)
@@ -338,6 +341,8 @@ def throughput(cases, states, ref: str, rounds: int) -> list[dict]:
                             ratios=(new / old).tolist(), runs=runs))
             print(f"{case} {state}: new {np.median(new):.4g}, ref {np.median(old):.4g} particle-steps per CPU s; "
                   f"ratio x{np.median(new / old):.3f} (rounds {np.round(new / old, 3).tolist()})", flush=True)
+            if save:
+                save()
     return out
 
 
@@ -418,6 +423,32 @@ def ab(cases, what: str, rounds: int) -> list[dict]:
     return out
 
 
+def scaled_law(throughput_json: str, out: str) -> dict:
+    """The cost law `rev_yade.cost.LAW` with its DEM step scaled by the gain measured by
+    --throughput (rest state): g(N) = new / ref particle-steps per CPU second, fitted as g0 N^beta
+    over the cases, t_step -> t_step / g(N) (a / g0, b - beta); written as a cost-law JSON for
+    ``GEOMS_COST_LAW`` (`rev_yade.cost.law_from_bench`). Not a refit (bench_rev_cost.py)."""
+    from rev_yade.cost import LAW
+    rows = [r for r in json.loads(Path(throughput_json).read_text())["throughput"] if r["state"] == "rest"]
+    A = np.array([[1.0, math.log(r["n"])] for r in rows])
+    (lg0, beta), *_ = np.linalg.lstsq(A, np.log([r["ratio_median"] for r in rows]), rcond=None)
+    law = dict(LAW, a=LAW["a"] / math.exp(lg0), b=LAW["b"] - beta)
+    bench = {"fit": {"a_s": law["a"], "b": law["b"], "c": law["c"], "s": law["s"], "w_walls": law["w_walls"],
+                     "f_s": law["f"], "g": law["g"], "w_fixed_walls": law["wf_walls"], "k_s": law["k"], "m": law["m"],
+                     "z0": law["z0"], "z1": law["z1"], "kK": law["kK"], "kG": law["kG"],
+                     "scene_bytes_per_sphere": law["scene_bytes_per_sphere"]},
+             "prep": {"a_s": law["prep_a"], "b": law["prep_b"], "c": law["prep_c"]},
+             "pool_overhead": {"o0_s": law["o0"], "o1_s": law["o1"], "start_s": law["start"],
+                               "concurrency": law["concurrency"]},
+             "shaking": {"factor": law["shaking"]},
+             "scaled": dict(source=throughput_json, g0=math.exp(lg0), beta=beta,
+                            gains={str(r["n"]): r["ratio_median"] for r in rows})}
+    Path(out).write_text(json.dumps(bench, indent=1))
+    print(f"gain g(N) = {math.exp(lg0):.3f} N^{beta:.3f} over {[(r['n'], round(r['ratio_median'], 3)) for r in rows]}; "
+          f"law a {LAW['a']:.4g} -> {law['a']:.4g}, b {LAW['b']:.3f} -> {law['b']:.3f}; written {out}")
+    return bench
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--profile", action="store_true")
@@ -429,10 +460,13 @@ def main():
                     "or the tree --profile / --callgrind run")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--variant", action="append", default=[], help="engine setting over the loaded scene's "
-                    "(apply_variant), repeatable: --profile / --callgrind only")
+                    "(apply_variant), repeatable")
+    ap.add_argument("--ref-variant", action="append", default=[], help="--throughput: the same over TREE's scene")
     ap.add_argument("--out", default="runs/bench/dem_step.json")
     ap.add_argument("--ab", choices=("sorted", "hugepages"), help="two scenes from the same bytes in one "
                     "process, stepped alternately (ab_child)")
+    ap.add_argument("--scaled-law", nargs=2, metavar=("THROUGHPUT_JSON", "OUT"),
+                    help="write the cost law scaled by a --throughput run's gains (for GEOMS_COST_LAW)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--ab-child", help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -440,6 +474,8 @@ def main():
         return child(a.child)
     if a.ab_child:
         return ab_child(a.ab_child)
+    if a.scaled_law:
+        return scaled_law(*a.scaled_law)
     cases, states = a.cases.split(","), a.states.split(",")
     res = dict(command=" ".join(sys.argv), date=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                load_start=os.getloadavg())
@@ -450,7 +486,9 @@ def main():
     if a.throughput:
         if not a.ref:
             ap.error("--throughput needs --ref TREE")
-        res["throughput"] = throughput(cases, states, a.ref, a.rounds)
+        res["throughput"] = []
+        throughput(cases, states, a.ref, a.rounds, a.variant, a.ref_variant, res["throughput"],
+                   lambda: Path(a.out).parent.mkdir(parents=True, exist_ok=True) or Path(a.out).write_text(json.dumps(res)))
     if a.ab:
         res["ab"] = ab(cases, a.ab, a.rounds)
     res["load_end"] = os.getloadavg()
