@@ -19,6 +19,10 @@ class _Engine:
     defaults = TOYOURA
     density_keys = ("relative_density", "void_ratio")
 
+    @property
+    def zone_keys(self):   # per zone through zone_data: layers may differ in them and share one material
+        return self.density_keys
+
     def validate(self, table):
         t = Table(table, "material")
         validate_density(t, self.density_keys)
@@ -40,6 +44,26 @@ class _Engine:
 
     def zone_data(self, table, n_zones):
         return density_zone_data(table, n_zones, self.density_keys)
+
+    def reference(self):
+        """The [material] keys (docs/config.md); ``parameters.<name>`` for every model constant."""
+        rows = [dict(key=k, kind="number", default="one of them required", range=r, doc=d) for k, r, d in (
+            ("relative_density", "[0, 1]", "initial relative density Dr (P2PSand; e from the model's e_min, e_max)"),
+            ("void_ratio", "> 0", "initial void ratio e0; excludes relative_density")) if k in self.density_keys]
+        rows.append(dict(key="substep_strain", kind="number", default=f"{SUBSTEP_STRAIN:g}", range="> 0",
+                         doc="largest strain increment norm of one kernel sub-step"))
+        rows += [dict(key=f"parameters.{f.name}", kind="number", unit="Pa" if f.name.startswith("p_") else "",
+                      default=repr(getattr(self.defaults, f.name)), range="checked by the model",
+                      doc=f"model constant (Toyoura default; {self.model_class.__name__}, docs/p2psand.md)")
+                 for f in dataclasses.fields(self.defaults)]
+        return rows
+
+    def caveats(self, table):
+        """For summary.html: which constants, and where the choices the paper leaves open are written."""
+        changed = sorted(table.get("parameters", {}))
+        return [f"{self.model_class.__name__} with the Toyoura constants (the paper's Table 1)"
+                + (f", {', '.join(changed)} changed" if changed else "")
+                + "; the choices where the paper is silent are in docs/p2psand.md"]
 
 
 class P2PSandEngine(_Engine):

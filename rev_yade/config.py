@@ -18,6 +18,7 @@ from . import psd
 # bump when preparation changes what a packing is (per boundary kind: 11 = wall servo gauged on the
 # wall contacts, periodic packings unchanged; 12 = compaction recipe in the key, PackingFlows check)
 CACHE_VERSION = {"periodic": 12, "walls": 12}
+ROLLING = ("scaled", "zero", "full")   # named rolling frictions while compacting (packing.compact)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,11 +40,14 @@ class RevConfig:
     dt_safety: float = 1.0          # dt_dem <= dt_safety * PWaveTimeStep (0.36 of the stiffness limit)
     prep_strain_step: float = 2e-5  # max strain per DEM step while compacting
     compaction: str = "k0"          # under the goal's stress ratio, or 'isotropic' (packing.compact)
-    compaction_rolling: str = "scaled"  # rolling friction while compacting: mu_r mu_c/mu, 'zero' or 'full' (mu_r)
+    compaction_rolling: str = "scaled"  # rolling friction while compacting: mu_r mu_c/mu, 'zero', 'full' (mu_r) or a number
+    preshear: int = 0               # drained unload-reload cycles goal -> isotropic (same p) -> goal after consolidation
     prep_max_steps: int | None = None  # per servo stage; None: 60000 (N/300)^(1/3)
     cache_dir: str | None = None    # default $GEOMS_CACHE or ~/.cache/geomultiscale/packings
 
     def __post_init__(self):
+        if self.compaction_rolling not in ROLLING and _nonnegative(self.compaction_rolling):
+            object.__setattr__(self, "compaction_rolling", repr(float(self.compaction_rolling)))   # one key
         checks = [
             ("n_particles", self.n_particles >= 2), ("model", self.model in (1, 2)),
             ("scale", self.scale > 0), ("density", self.density > 0), ("e_mod", self.e_mod > 0),
@@ -53,7 +57,8 @@ class RevConfig:
             ("dt_safety", 0 < self.dt_safety <= 1), ("prep_strain_step", self.prep_strain_step > 0),
             ("prep_max_steps", self.prep_max_steps is None or self.prep_max_steps > 0),
             ("compaction", self.compaction in ("isotropic", "k0")),
-            ("compaction_rolling", self.compaction_rolling in ("scaled", "zero", "full")),
+            ("compaction_rolling", self.compaction_rolling in ROLLING or _nonnegative(self.compaction_rolling)),
+            ("preshear", self.preshear >= 0),
         ]
         for name, ok in checks:
             if not ok:
@@ -75,10 +80,18 @@ class RevConfig:
         d = self.cache_dir or os.environ.get("GEOMS_CACHE") or Path.home() / ".cache/geomultiscale/packings"
         return Path(d)
 
+    @staticmethod
+    def library_path() -> Path:
+        """The packings shipped with the code, read-only (``<key>.scene.gz``): ``packings/`` under the
+        data root ($GEOMS_DATA, else the repository's data/, as fvm.io.data)."""
+        root = os.environ.get("GEOMS_DATA")
+        return (Path(root).expanduser() if root else Path(__file__).resolve().parents[1] / "data") / "packings"
+
     def packing_key(self, goal: np.ndarray, e0: float, seed: int) -> str:
         """Hash of everything that defines a prepared packing (not damping: applied at load).
 
-        goal: the 3x3 goal stress (Pa, tension-positive)."""
+        goal: the 3x3 goal stress (Pa, tension-positive); -0.0 and 0.0 are one key (+ 0.0: the two
+        spellings of an isotropic goal, np.diag and -p * np.eye(3), prepared it twice)."""
         goal = np.asarray(goal, float)
         if goal.shape != (3, 3):
             raise ValueError(f"packing_key: goal must be a 3x3 stress tensor, got shape {goal.shape}")
@@ -87,17 +100,26 @@ class RevConfig:
         fields = dict(v=CACHE_VERSION[self.boundary], n=self.n_particles, d=[float(x) for x in d], p=[float(x) for x in p],
                       rho=self.density, E=self.e_mod, knks=self.kn_ks, mu=self.mu, mur=self.mu_r,
                       b=self.boundary, seed=int(seed), e0=round(float(e0), 6),
-                      s=[round(float(x), 3) for x in upper], etol=self.e_tol, stol=self.stress_tol,
+                      s=[round(float(x), 3) + 0.0 for x in upper], etol=self.e_tol, stol=self.stress_tol,
                       dts=self.dt_safety, pss=self.prep_strain_step)
         anisotropic = np.ptp(upper[[0, 3, 5]]) > 0 or np.abs(upper[[1, 2, 4]]).max() > 0
         if self.compaction != "isotropic" and anisotropic:   # isotropic goals: one packing either way
             fields["comp"] = self.compaction
         if self.compaction_rolling != "scaled":
             fields["roll"] = self.compaction_rolling
+        if self.preshear:
+            fields["pre"] = int(self.preshear)
         return hashlib.sha1(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:20]
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+
+def _nonnegative(text: str) -> bool:
+    try:
+        return float(text) >= 0
+    except (TypeError, ValueError):
+        return False
 
 
 def young_from_emod(e_mod: float) -> float:

@@ -14,6 +14,7 @@ collapsed in the column at rest, top zone first (docs/rev_yade.md, issue 14).
 """
 from __future__ import annotations
 
+import gzip
 import json
 import os
 import socket
@@ -98,12 +99,25 @@ def compact(rev: Rev, cfg: RevConfig, mu_c: float, target: np.ndarray, ptol: flo
     target), or the whole tensor ('k0': the packing forms under the goal's stress ratio, as a
     deposit does); then restore mu and mu_r. -> void ratio."""
     rolling = {"scaled": cfg.mu_r * mu_c / cfg.mu if cfg.mu > 0 else 0.0, "zero": 0.0, "full": cfg.mu_r}
-    rev.set_friction(mu_c, rolling[cfg.compaction_rolling])
+    named = cfg.compaction_rolling in rolling
+    rev.set_friction(mu_c, rolling[cfg.compaction_rolling] if named else float(cfg.compaction_rolling))
     isotropic = cfg.compaction == "isotropic" or np.allclose(target, np.trace(target) / 3 * np.eye(3))
     rev.servo(target, ptol, budget, mean_only=isotropic, boost_max=1e4,
               what=f"compaction (mu_c {mu_c:.3f}, {cfg.compaction})")
     rev.set_friction(cfg.mu, cfg.mu_r)
     return _void_ratio(rev)
+
+
+def preshear(rev: Rev, cfg: RevConfig, goal: np.ndarray, ptol: float, budget: int) -> None:
+    """``cfg.preshear`` drained unload-reload cycles of the consolidated REV: to the isotropic stress
+    of the goal's mean and back to the goal (stress-driven, at the preparation's servo rates). A
+    network compacted under its K0 deviator has met only that loading; its first unloading in a
+    column (a P-wave's extension half) rearranges it. The cycles let it meet that path drained,
+    as a deposit does under the small stress changes of its history."""
+    p = -np.trace(goal) / 3
+    for k in range(cfg.preshear):
+        rev.servo(-p * np.eye(3), ptol, budget, what=f"pre-shear {k + 1}: unloading to isotropic")
+        rev.servo(goal, ptol, budget, what=f"pre-shear {k + 1}: reloading")
 
 
 def void_ratio_limits(cfg: RevConfig, p: float, seeds=(1, 2, 3)) -> dict:
@@ -179,6 +193,7 @@ def _prepare(cfg: RevConfig, goal: np.ndarray, e0: float, seed: int, iso: np.nda
         try:
             compact(rev, cfg, mu_c, iso, ptol, budget)
             rev.servo(goal, ptol, budget, what=f"consolidation (mu_c {mu_c:.3f})")
+            preshear(rev, cfg, goal, ptol, budget)
         except RuntimeError as exc:
             ok = False
             failures.append(str(exc))
@@ -253,21 +268,63 @@ def _prepare(cfg: RevConfig, goal: np.ndarray, e0: float, seed: int, iso: np.nda
     if log and abs(e_settled - e0) > cfg.e_tol:   # a fragile packing that collapsed while settling
         log(f"  warning: e {e_settled:.4f} after settling, {e_settled - e0:+.4f} off e0 = {e0} (e_tol {cfg.e_tol})")
     rev.newton.damping = cfg.damping
-    rev.meta.update(mu_c=mu_c, e=e_settled, compaction_stress=np.diag(iso).tolist(), goal=goal.tolist(),
-                    settle_rounds=rounds, settle_error=settle_error,
+    rev.meta.update(e0=float(e0), seed=int(seed), mu_c=mu_c, e=e_settled, compaction_stress=np.diag(iso).tolist(),
+                    goal=goal.tolist(), settle_rounds=rounds, settle_error=settle_error,
                     stress=rev.servo_stress().tolist(), cloud_seed=cloud_seed, prep_seconds=time.time() - t0, trials=tried)
     return rev
 
 
+def identity(rev: Rev, key: str) -> dict:
+    """What names a packing beyond its seed (a seed does not pin a packing across code versions):
+    its cache ``key``, void ratio ``e``, the stress reached (Pa, tension-positive diagonal), the
+    geometric coordination 2 C / N (all spheres) and the mechanical one (rattlers removed, with
+    the rattler fraction), and the compaction friction mu_c that made it."""
+    from .structure import contact_structure
+    s = contact_structure(rev)
+    geometric = rev.measure()["coordination"]
+    stress = np.asarray(rev.meta.get("stress", rev.servo_stress()), float)
+    return dict(key=key, e=float(rev.meta["e"]), stress=np.diag(stress).tolist(),
+                coordination=float(geometric), mechanical_coordination=float(s["coordination"]),
+                rattler_fraction=float(s["rattler_fraction"]), mu_c=float(rev.meta["mu_c"]),
+                prepared_by=rev.meta.get("prepared_by", "unknown"))
+
+
+def source_commit() -> str:
+    """The git commit of this source tree (``+dirty`` with uncommitted changes), or 'unknown'."""
+    import subprocess
+    here = Path(__file__).resolve().parent
+    try:
+        run = lambda *a: subprocess.run(["git", "-C", str(here), *a], capture_output=True, text=True,  # noqa: E731
+                                        timeout=10, check=True).stdout.strip()
+        return run("rev-parse", "--short=12", "HEAD") + ("+dirty" if run("status", "--porcelain", "--", ".") else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def describe(ident: dict) -> str:
+    """One line naming a packing (for logs, study tables, assertion messages)."""
+    return (f"packing {ident['key']} (e {ident['e']:.4f}, coordination {ident['coordination']:.2f} geometric / "
+            f"{ident['mechanical_coordination']:.2f} mechanical, mu_c {ident['mu_c']:.4f})")
+
+
 def load_or_prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) -> tuple[Rev, bool]:
-    """The cached packing for (cfg, stress, e0, seed) or a new one (then written). -> (rev, loaded)."""
+    """The cached packing for (cfg, stress, e0, seed) or a new one (then written). -> (rev, loaded);
+    ``rev.meta['identity']`` names the packing (:func:`identity`)."""
     goal = check_goal(cfg, stress)
     key = cfg.packing_key(goal, e0, seed)
     d = cfg.cache_path()
-    f = d / f"{key}.scene"
-    if f.exists():
-        return Rev.from_bytes(cfg, f.read_bytes(), damping=cfg.damping), True
+    found = find(cfg, key)
+    if found is not None:
+        data, where = found
+        if where == "library":   # seeds the cache, so later loads (other ranks, jobs) read it there
+            publish(d, key, data, (cfg.library_path() / f"{key}.json").read_text())
+            if log:
+                log(f"  shipped packing {key} (data/packings) copied into the cache")
+        rev = Rev.from_bytes(cfg, data, damping=cfg.damping)
+        rev.meta["identity"] = identity(rev, key)
+        return rev, True
     rev = prepare(cfg, goal, e0, seed, log)
+    rev.meta["prepared_by"] = source_commit()
     data = rev.to_bytes()
     cached = publish(d, key, data, json.dumps(dict(config=cfg.to_dict(), meta=rev.meta), indent=1))
     if cached != data and log:
@@ -275,7 +332,20 @@ def load_or_prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, lo
     # continue from the bytes cached, as a later load will: a live scene and its reload differ
     # by round-off, which chaos amplifies (a cold-cache run would not repeat a warm-cache one)
     rev.load_bytes(cached, damping=cfg.damping)
+    rev.meta["identity"] = identity(rev, key)
     return rev, False
+
+
+def find(cfg: RevConfig, key: str) -> tuple[bytes, str] | None:
+    """The packing ``key``'s scene bytes and where they were found: the cache ('cache') or the
+    packings shipped with the code ('library', `RevConfig.library_path`); None if neither has it."""
+    f = cfg.cache_path() / f"{key}.scene"
+    if f.exists():
+        return f.read_bytes(), "cache"
+    shipped = cfg.library_path() / f"{key}.scene.gz"
+    if shipped.exists():
+        return gzip.decompress(shipped.read_bytes()), "library"
+    return None
 
 
 def publish(d: Path, key: str, data: bytes, meta: str) -> bytes:

@@ -29,6 +29,8 @@ _XYZ = operator.itemgetter(0, 1, 2)   # a minieigen Vector3's components in one 
 PREP_INERTIAL = 5e-3   # inertial-number cap of the preparation servo near the goal
 PREP_DAMPING = 0.6     # Cundall damping while preparing (the cache key leaves damping out)
 BOOST_MAX_TENSOR = 10.0  # servo: cap of the adaptive factor on the affine moduli, full-tensor goals
+WORK_SAMPLE = 8   # DEM steps between the samples of the input work (trapezoid: within 2e-5 of every step, docs)
+ENERGY_KEYS = ("work_input", "dissipation_friction", "dissipation_rolling", "dissipation_damping")   # Rev.energies
 
 
 def _y():
@@ -57,6 +59,9 @@ def materials(cfg: RevConfig):
                          alphaKr=0.0, alphaKtw=0.0, etaRoll=0.0, etaTwist=-1.0,
                          momentRotationLaw=True, isCohesive=False, label="wall")
     return grain, wall
+
+
+ENGINE_TYPES = ("ForceResetter", "InsertionSortCollider", "InteractionLoop", "NewtonIntegrator")   # engines()
 
 
 def engines(cfg: RevConfig, damping: float | None = None):
@@ -89,6 +94,7 @@ class Rev:
         self.meta: dict = {}
         self.last: dict = {}
         self._grad = None
+        self.energy_tracked = False   # energy budget on (track_energy): carried in the scene's bytes
 
     # ---------------------------------------------------------------- scenes
     @classmethod
@@ -110,15 +116,26 @@ class Rev:
         return rev
 
     def load_bytes(self, data: bytes, damping: float | None = None):
-        """Load scene bytes into this REV's scene, its interactions in the order of their ids
-        (``serializeSorted``: scenes saved before issue 24 are saved once more and reloaded so).
-        The interaction loop then meets the spheres in the order of their ids instead of at random:
-        1.2-1.3 x the particle-steps per CPU second at 3000-7000 spheres, 1.0 x at 300
-        (docs/rev_yade.md, "DEM step cost (issue 24)"). Only the order in which contact forces are
-        summed changes (round-off; 6 cycles of the undrained cyclic test within 0.25 % of p'0)."""
+        """Load a scene saved by :meth:`to_bytes` (a checkpoint's, the packing cache's). Its engines
+        must be the REV's own (:data:`ENGINE_TYPES`, by type name): a scene can carry others, e.g. a
+        ``PyRunner`` whose command YADE would execute, so any other is refused (``ValueError`` naming
+        it, the scene's engines cleared) before anything steps.
+
+        Its interactions come in the order of their ids (``serializeSorted``: scenes saved before
+        issue 24 are saved once more and reloaded so). The interaction loop then meets the spheres in
+        the order of their ids instead of at random: 1.2-1.3 x the particle-steps per CPU second at
+        3000-7000 spheres, 1.0 x at 300 (docs/rev_yade.md, "DEM step cost (issue 24)"). Only the
+        order in which contact forces are summed changes (round-off; 6 cycles of the undrained cyclic
+        test within 0.25 % of p'0)."""
         y = _y()
         self.activate()
         y.O.stringToScene(bytes(data))
+        names = [type(e).__name__ for e in y.O.engines]
+        if names != list(ENGINE_TYPES):
+            y.O.engines = []
+            other = [n for n in names if n not in ENGINE_TYPES] or names
+            raise ValueError(f"REV scene refused: engine {other[0]!r} (engines {names}; a REV's are "
+                             f"{list(ENGINE_TYPES)}): not the REV's own, nothing of it run")
         if not y.O.interactions.serializeSorted:
             y.O.interactions.serializeSorted = True
             y.O.stringToScene(y.O.sceneToString())
@@ -128,6 +145,7 @@ class Rev:
         if damping is not None:
             self.newton.damping = float(damping)
         self.meta["damping"] = float(self.newton.damping)
+        self._resume_energy()
 
     def to_bytes(self) -> bytes:
         y = _y()
@@ -422,7 +440,10 @@ class Rev:
         if not self.periodic or not np.array_equal(grad, self._grad):
             self.set_velocity_gradient(grad)  # re-set only when changed: a new velGrad costs a
             self._grad = grad.copy()           # full collider pass in YADE
-        self.run_steps(n)
+        if self.energy_tracked:
+            self._run_counting_work(n, grad)
+        else:
+            self.run_steps(n)
         out = self.measure(grad)
         out["n_sub"] = n
         return out
@@ -519,3 +540,62 @@ class Rev:
             sk += i.phys.kn * l2
             sg += l2 * (i.phys.kn / 15 + i.phys.ks / 5)
         return sk / (9 * vol), sg / vol
+
+    # ---------------------------------------------------------------- energy budget (issue 25)
+    def track_energy(self):
+        """Start the REV's energy budget here: YADE's energy tracking on (``O.trackEnergy``: the
+        law's friction and rolling dissipation, NewtonIntegrator's damping dissipation; they only
+        read the state, the physics is unchanged bit for bit) and the input work set to 0. Both
+        travel with the scene's bytes (``O.energy``, the ``rev_meta`` tag)."""
+        self.activate()
+        O = _y().O
+        O.trackEnergy = True
+        O.energy.clear()
+        self.meta["work_input"] = 0.0
+        self.energy_tracked = True
+        self._work_prev = self._work_stress()
+
+    def _resume_energy(self):
+        self.energy_tracked = bool(_y().O.trackEnergy)
+        if self.energy_tracked:
+            self._work_prev = self._work_stress()
+
+    def _work_stress(self) -> np.ndarray:
+        """V sigma [3,3] (N m, tension-positive, force-first, unsymmetrised) whose power V sigma : L is
+        the work done on the REV: periodic, the contact term (getStress: the power that goes into the
+        springs and the fluctuations; the affine motion's inertia is the host's); walls, the total
+        (what the walls do)."""
+        if self.periodic:   # getStress(V) is sum f (x) l / V: with 1 it is V sigma, without the cell's volume
+            return _np3(_y().utils.getStress(1.0))
+        t = self.stress_terms()
+        return (t["contact"] + t["boundary"] + t["inertial"]) * t["volume"]
+
+    def _run_counting_work(self, n: int, grad: np.ndarray):
+        """``run_steps(n)`` reading V sigma every WORK_SAMPLE DEM steps (reads only: the same steps bit
+        for bit) and adding the input work int V sigma : L dt by the trapezoidal rule on those samples."""
+        O = _y().O
+        done = 0
+        while done < n:
+            m = min(WORK_SAMPLE, n - done)
+            self.run_steps(m)
+            now = self._work_stress()
+            self.meta["work_input"] += float(m * O.dt * np.sum(0.5 * (self._work_prev + now) * grad))
+            self._work_prev, done = now, done + m
+
+    def energies(self) -> dict:
+        """The budget since ``track_energy`` (J, NaN where it is off): work_input, dissipation_friction
+        (YADE's shearDissip), dissipation_rolling (bendingDissip), dissipation_damping (nonviscDamp).
+        The state terms (elastic, kinetic) are measured, not accumulated (``structure.network_measures``)."""
+        if not self.energy_tracked:
+            return dict.fromkeys(ENERGY_KEYS, np.nan)
+        self.activate()
+        e = dict(_y().O.energy.items())
+        return dict(work_input=float(self.meta["work_input"]), dissipation_friction=float(e.get("shearDissip", 0.0)),
+                    dissipation_rolling=float(e.get("bendingDissip", 0.0)),
+                    dissipation_damping=float(e.get("nonviscDamp", 0.0)))
+
+    def microstructure(self) -> dict:
+        """Contact-network measures (``structure.network_measures``) and the energy budget of the
+        current state; definitions, signs and units in docs/microstructure.md."""
+        from .structure import contact_table, network_measures
+        return dict(network_measures(contact_table(self), self.sphere_ids), **self.energies())

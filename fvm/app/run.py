@@ -1,9 +1,11 @@
 """A whole run from a validated config: build, equilibrate, shake, record, checkpoint, resume.
 
 Output directory: config.toml (the config as run), results.h5 (see fvm.io.results),
-checkpoint.pkl, zones.xdmf, final.vtu, figures/*.png, timing.json. A checkpoint is written when
-shaking starts and on the schedule (fvm.app.checkpoint); a material that loses state it can
-rebuild (rule 10: a dead DEM worker) sends the run back to the last one (``[run] max_rewinds``).
+checkpoint.npz (data, never a pickle), zones.xdmf, final.vtu, figures/*.png, timing.json, and with
+``[output] snapshots`` snapshots/ (fvm.app.snapshots). A
+checkpoint is written when shaking starts and on the schedule (fvm.app.checkpoint); a material
+that loses state it can rebuild (rule 10: a dead DEM worker) sends the run back to the last one
+(``[run] max_rewinds``).
 """
 from __future__ import annotations
 
@@ -19,11 +21,12 @@ from ..io.report import describe_timing
 from ..io.results import ResultsWriter, n_rows
 from ..material.protocol import MaterialLost, diagnostics_of, timing_of
 from ..material.registry import available_engines, serve_worker
-from ..site.column import (attach_base_motion, build_model, describe_flow, describe_motion, history_nodes,
-                           prepare_motion)
+from ..site.column import (attach_base_motion, build_model, describe_flow, describe_motion, describe_record,
+                           history_nodes, prepare_motion)
 from . import checkpoint
 from . import config as cfgmod
 from .progress import CostMeter, Progress, wall_breakdown
+from .snapshots import SnapshotTaker, check_capabilities
 
 DT_REFRESH_STEPS = 100   # the moduli of nonlinear engines change: dt recomputed every so many steps
 
@@ -32,33 +35,49 @@ class RunStopped(RuntimeError):
     """The run stopped on a signal after writing a safety checkpoint."""
 
 
-def run(config_path, out_dir, resume: bool = False, overrides=()) -> Path:
-    """Run ``config_path`` into ``out_dir`` (``overrides``: ``"table.key=value"`` strings), or
+def run(config_path, out_dir, resume: bool = False, overrides=(), figures: bool = True) -> Path:
+    """Run ``config_path`` (a TOML file, or a validated ``RunConfig``: ``overrides`` then unused) into
+    ``out_dir`` (``overrides``: ``"table.key=value"`` strings), or
     continue the run in ``out_dir`` from its checkpoint (``resume``). SIGTERM / SIGUSR1 are caught
     from the start: one that comes before shaking (packing preparation, equilibrium) stops the run
-    at its first checkpoint, one during shaking at the end of the current step (exit code 4)."""
+    at its first checkpoint, one during shaking at the end of the current step (exit code 4).
+    ``figures``: draw figures/ at the end (``python -m fvm plot DIR`` draws them later)."""
     with checkpoint.SafetySignals() as signals:
-        return _run(config_path, out_dir, resume, overrides, signals)
+        return _run(config_path, out_dir, resume, overrides, signals, figures)
 
 
-def _run(config_path, out_dir, resume, overrides, signals) -> Path:
+def _run(config_path, out_dir, resume, overrides, signals, figures=True) -> Path:
     out = Path(out_dir)
-    results_path, checkpoint_path = out / "results.h5", out / "checkpoint.pkl"
+    results_path, checkpoint_path = out / "results.h5", out / checkpoint.NAME
     if resume:
-        if not checkpoint_path.is_file():
-            raise FileNotFoundError(f"resume: no checkpoint in {out}")
+        checkpoint.find(out)   # there, of this version (an old pickled one is refused unopened)
         c = cfgmod.load(out / "config.toml", base_dir=results_attr(results_path, "config_dir"))
+    elif isinstance(config_path, cfgmod.RunConfig):   # already read (fvm.run with a dict: fvm.app.api)
+        c = config_path
     else:
         c = cfgmod.load(config_path, overrides=overrides)
     motion = prepare_motion(c)  # errors in the record surface before any work
+    if not resume:   # what the record resolved to, and what the config's reader questions
+        lines, warnings = describe_record(c, motion)
+        print("\n".join(lines + [f"warning: {w}" for w in (*c.warnings, *warnings)]), file=sys.stderr)
     out.mkdir(parents=True, exist_ok=True)
     if not resume:
         (out / "config.toml").write_text(c.text)
     model = build_model(c)
+    try:
+        check_capabilities(model.material, c.output, c.engine)
+    except BaseException:
+        model.material.close()
+        raise
+    snaps = SnapshotTaker(out, c.output, model.material) if c.output.snapshots else None
     nodes = history_nodes(model.mesh)
     if resume:
+        try:
+            state = checkpoint.load(checkpoint_path, model)
+        except BaseException:   # refused (or failed): release the workers, as a failed run does
+            model.material.close()
+            raise
         writer = ResultsWriter.reopen(results_path, nodes)
-        state = checkpoint.load(checkpoint_path, model)
         writer.truncate(state["rows"])
         schedule = state["schedule"]
         print(f"resumed at t = {model.time:.4f} s, step {model.n_steps}", file=sys.stderr)
@@ -76,9 +95,13 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
         writer = ResultsWriter(results_path, model.mesh, nodes, c.text, {"engine": c.engine},
                                attrs={"config_dir": str(c.base_dir.resolve()),
                                       "checkpoint_every": every, "record_every_steps": schedule.record_every,
-                                      "motion": describe_motion(motion)})
+                                      "motion": describe_motion(motion),
+                                      "record_time_offset": 0.0 if motion is None else motion.meta.get("window", (0.0,))[0],
+                                      **({"layers": describe_layers(c)} if c.layers else {})})
         if motion is not None:
             writer.write_input(motion.time, motion.acc)
+        if c.output.microstructure:   # the energy budget counts from the first row
+            model.material.enable_microstructure()
         writer.record(model, diagnostics_of(model.material))
     if motion is not None:
         attach_base_motion(model, motion, c, resumed=resume)
@@ -99,10 +122,13 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
     duration = c.duration if c.duration is not None else motion.duration
     if c.duration is not None and motion is not None:
         duration = min(c.duration, motion.duration)
+    if motion is not None:   # the applied PGA and the ramps at each end (fvm.site.column.prepare_motion)
+        print(f"motion: {describe_motion(motion)}", file=sys.stderr)
     print(describe_run(model, duration, schedule, c), file=sys.stderr, flush=True)
     prog = Progress("shaking", duration)
     meter = CostMeter(int(np.ceil((duration - model.time) / model.dt)))
     timing0 = timing_of(model.material)
+    callbacks = [lambda m: meter.tick()] + ([snaps] if snaps else [])
 
     def record(model):   # a row every record_every steps; a checkpoint (and reload) when one is due
         if model.n_steps % schedule.record_every:
@@ -126,7 +152,10 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
             try:
                 if lost is not None:   # the material lost state (rule 10): back to the last checkpoint
                     schedule = rewind(model, lost)
-                model.run(duration, lambda m: meter.tick(), record, stop_on_signal, dt_refresh=DT_REFRESH_STEPS)
+                if snaps:
+                    snaps.back_to(model.time)
+                    snaps(model)
+                model.run(duration, *callbacks, record, stop_on_signal, dt_refresh=DT_REFRESH_STEPS)
                 break
             except MaterialLost as exc:
                 lost = exc
@@ -136,13 +165,16 @@ def _run(config_path, out_dir, resume, overrides, signals) -> Path:
     finally:  # an engine failure (e.g. a dead DEM worker) keeps every row recorded so far
         writer.close()
     checkpoint.save(checkpoint_path, model, n_rows(results_path), schedule, reload=False)
+    if snaps:
+        snaps.finish(model)
     breakdown = {**meter.summary(), **wall_breakdown(meter.wall(), timing0, timing_of(model.material))}
     (out / "timing.json").write_text(json.dumps(breakdown, indent=1))
     print(f"shaking: {model.n_steps} steps of {model.dt:.3e} s in {describe_timing(breakdown)} wall", file=sys.stderr)
     model.material.close()
     write_paraview(results_path, out)
-    from ..io.plots import plot_run
-    plot_run(results_path, out / "figures")
+    if figures:   # (fvm.run(..., figures=False) in a parametric loop: `fvm plot DIR` draws them later)
+        from ..io.plots import plot_run
+        plot_run(results_path, out / "figures")
     return out
 
 
@@ -152,8 +184,7 @@ def serve_if_worker(config_path, out_dir, resume: bool = False, overrides=()) ->
     (config, record, checkpoint on resume) so that an input error stops every rank alike."""
     out = Path(out_dir)
     if resume:
-        if not (out / "checkpoint.pkl").is_file():
-            raise FileNotFoundError(f"resume: no checkpoint in {out}")
+        checkpoint.find(out)
         c = cfgmod.load(out / "config.toml", base_dir=results_attr(out / "results.h5", "config_dir"))
     else:
         c = cfgmod.load(config_path, overrides=overrides)
@@ -177,6 +208,17 @@ def describe_run(model: Model, duration: float, schedule: checkpoint.Schedule, c
     flow = describe_flow(model)
     line += "" if flow is None else f"\n{flow}"
     return line + f"\ncheckpoints every {schedule.every:g} s of simulated time ({source})"
+
+
+def describe_layers(c) -> str:
+    """The [[layer]] tables as JSON (results.h5 attribute ``layers``): name, top and bottom depth (m),
+    zones, density, K0 and material keys of each, top down."""
+    rows, top = [], 0.0
+    for la in c.layers:
+        rows.append(dict(name=la.name, top=top, bottom=top + la.thickness, zones=la.zones, density=la.density,
+                         k0=la.k0, material=la.material))
+        top += la.thickness
+    return json.dumps(rows, default=str)
 
 
 def results_attr(path, name):
