@@ -188,7 +188,7 @@ def _prepare(cfg: RevConfig, goal: np.ndarray, e0: float, seed: int, iso: np.nda
     def trial(mu_c):
         """-> (e, servo reached its goal?); a trial whose servo runs out of budget counts as a miss
         (its e steers the search) and is never accepted."""
-        rev.load_bytes(cloud_bytes)
+        rev.load_bytes(cloud_bytes, sort=False)   # the order as before issue 24: the same packing per key
         ok = True
         try:
             compact(rev, cfg, mu_c, iso, ptol, budget)
@@ -256,7 +256,7 @@ def _prepare(cfg: RevConfig, goal: np.ndarray, e0: float, seed: int, iso: np.nda
         raise ValueError(f"packing: cannot reach void ratio e0 = {e0} at stress {np.round(np.diag(goal))} Pa: "
                          f"compaction frictions {min(m for m, _ in tried):.3f}-{max(m for m, _ in tried):.3f} "
                          f"(at most {mu_c_max:g}) gave e {min(es):.4f}-{max(es):.4f} (tried mu_c, e: {tried})")
-    rev.load_bytes(data)
+    rev.load_bytes(data, sort=False)
     rounds, settle_error = settle(rev, goal, cfg, log)
     if settle_error > FLOW_AT_REST:
         raise PackingFlows(f"packing: at e0 = {e0} and stress {np.round(np.diag(goal))} Pa the REV does not stay at "

@@ -115,18 +115,21 @@ class Rev:
         rev.load_bytes(data, damping)
         return rev
 
-    def load_bytes(self, data: bytes, damping: float | None = None):
+    def load_bytes(self, data: bytes, damping: float | None = None, sort: bool = True):
         """Load a scene saved by :meth:`to_bytes` (a checkpoint's, the packing cache's). Its engines
         must be the REV's own (:data:`ENGINE_TYPES`, by type name): a scene can carry others, e.g. a
         ``PyRunner`` whose command YADE would execute, so any other is refused (``ValueError`` naming
         it, the scene's engines cleared) before anything steps.
 
-        Its interactions come in the order of their ids (``serializeSorted``: scenes saved before
-        issue 24 are saved once more and reloaded so). The interaction loop then meets the spheres in
-        the order of their ids instead of at random: 1.2-1.3 x the particle-steps per CPU second at
-        3000-7000 spheres, 1.0 x at 300 (docs/rev_yade.md, "DEM step cost (issue 24)"). Only the
-        order in which contact forces are summed changes (round-off; 6 cycles of the undrained cyclic
-        test within 0.25 % of p'0)."""
+        With ``sort`` (default) its interactions come in the order of their ids (``serializeSorted``:
+        a scene saved without it is saved once more and reloaded so, and is saved sorted from then
+        on). The interaction loop then meets the spheres in the order of their ids. Measured gain
+        and its limits in docs/rev_yade.md, "DEM step cost (issue 24)" (1.22-1.32 x in one paired
+        run at 3000-7000 spheres, 1.0 x at 300; not reproduced by the in-process A/B). Only the order
+        in which contact forces are summed changes (round-off; 6 cycles of the undrained cyclic test
+        within 0.25 % of p'0). ``sort=False`` keeps the order the bytes hold: the packing
+        preparation's own reloads (rev_yade.packing), so that a cache key keeps naming the packing
+        it named before issue 24 (tests/test_packing_fingerprint.py, the shipped packings)."""
         y = _y()
         self.activate()
         y.O.stringToScene(bytes(data))
@@ -136,7 +139,7 @@ class Rev:
             other = [n for n in names if n not in ENGINE_TYPES] or names
             raise ValueError(f"REV scene refused: engine {other[0]!r} (engines {names}; a REV's are "
                              f"{list(ENGINE_TYPES)}): not the REV's own, nothing of it run")
-        if not y.O.interactions.serializeSorted:
+        if sort and not y.O.interactions.serializeSorted:
             y.O.interactions.serializeSorted = True
             y.O.stringToScene(y.O.sceneToString())
         self.meta = json.loads(y.O.tags["rev_meta"])
@@ -188,7 +191,6 @@ class Rev:
         grain, wallmat = materials(cfg)
         O.materials.append(grain)
         sp = y.pack.SpherePack()
-        O.interactions.serializeSorted = True   # saved in the order of the ids (see load_bytes)
         if periodic:
             O.periodic = True
             O.cell.hSize = _m3(np.eye(3) * side)
