@@ -49,7 +49,7 @@ from .pool import NOMINAL_RATE, deal, zone_void_ratios
 
 # fitted by scripts/benchmarks/bench_rev_cost.py (runs/bench/rev_cost.json; docs/cluster.md).
 # Not yet refitted after issue 24 (interactions in id order at load: a DEM step 1.2-1.3 x cheaper
-# at N 3000-7000, 1.0 x at 300; docs/rev_yade.md "DEM step cost"), whose session did not have the
+# at N 3000-7000, 1.0 x at 300, in one paired run; docs/rev_yade.md "DEM step cost"), whose session did not have the
 # fit's packings: the law overrates the larger REVs by that much until bench_rev_cost.py runs again.
 LAW = dict(   # refitted on a quiet machine (load 0-1.2) with the code after issue 16 item 6 (updateRotations off)
     a=6.274e-08, b=1.320, c=0.6207, s=-0.01667, w_walls=1.294,   # t_step (CPU s)
