@@ -115,11 +115,21 @@ class Rev:
         rev.load_bytes(data, damping)
         return rev
 
-    def load_bytes(self, data: bytes, damping: float | None = None):
+    def load_bytes(self, data: bytes, damping: float | None = None, sort: bool = True):
         """Load a scene saved by :meth:`to_bytes` (a checkpoint's, the packing cache's). Its engines
         must be the REV's own (:data:`ENGINE_TYPES`, by type name): a scene can carry others, e.g. a
         ``PyRunner`` whose command YADE would execute, so any other is refused (``ValueError`` naming
-        it, the scene's engines cleared) before anything steps."""
+        it, the scene's engines cleared) before anything steps.
+
+        With ``sort`` (default) its interactions come in the order of their ids (``serializeSorted``:
+        a scene saved without it is saved once more and reloaded so, and is saved sorted from then
+        on). The interaction loop then meets the spheres in the order of their ids. Measured gain
+        and its limits in docs/rev_yade.md, "DEM step cost (issue 24)" (1.22-1.32 x in one paired
+        run at 3000-7000 spheres, 1.0 x at 300; not reproduced by the in-process A/B). Only the order
+        in which contact forces are summed changes (round-off; 6 cycles of the undrained cyclic test
+        within 0.25 % of p'0). ``sort=False`` keeps the order the bytes hold: the packing
+        preparation's own reloads (rev_yade.packing), so that a cache key keeps naming the packing
+        it named before issue 24 (tests/test_packing_fingerprint.py, the shipped packings)."""
         y = _y()
         self.activate()
         y.O.stringToScene(bytes(data))
@@ -129,6 +139,9 @@ class Rev:
             other = [n for n in names if n not in ENGINE_TYPES] or names
             raise ValueError(f"REV scene refused: engine {other[0]!r} (engines {names}; a REV's are "
                              f"{list(ENGINE_TYPES)}): not the REV's own, nothing of it run")
+        if sort and not y.O.interactions.serializeSorted:
+            y.O.interactions.serializeSorted = True
+            y.O.stringToScene(y.O.sceneToString())
         self.meta = json.loads(y.O.tags["rev_meta"])
         self._grad = _np3(y.O.cell.velGrad) if y.O.periodic else None
         self._cache_bodies()
