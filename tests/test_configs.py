@@ -7,6 +7,7 @@ import pytest
 from conftest import REPO
 from fvm.app import config
 from fvm.site.column import prepare_motion
+from fvm.site.motion import AT_REST
 from rev_yade.engine import initial_void_ratio
 
 CONFIGS = sorted((REPO / "configs").glob("*.toml"))
@@ -19,9 +20,10 @@ def test_shipped_config_is_valid(path: Path):
     assert motion is None or motion.pga > 0
     if c.motion is not None and c.motion.pga is not None:
         assert motion.pga == pytest.approx(c.motion.pga * 9.80665, rel=1e-12)  # scaled after the baseline
-    if motion is not None:   # starts and ends at rest: no step of acceleration at either end (issue 12)
-        a, peak = np.abs(motion.acc), motion.pga
-        assert a[0] < 1e-9 * peak and a[-1] < 1e-9 * peak
+    if motion is not None:   # starts and ends at rest: no step of acceleration at either end (issue 12);
+        a, peak = np.abs(motion.acc), motion.pga   # a whole record's end already at rest is not ramped
+        at_rest = 1e-9 if c.motion.window or c.motion.strongest else AT_REST
+        assert a[0] <= at_rest * peak and a[-1] <= at_rest * peak
         ends = np.r_[motion.acc[:11], motion.acc[-11:]]
         assert np.abs(np.diff(ends)).max() < 0.05 * peak
 
