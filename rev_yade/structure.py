@@ -147,7 +147,8 @@ def contact_table(rev) -> dict:
     from 1 to 2; ``fn``, ``fs`` [c,3] normal and shear force on body 2 (N; ``fn`` along ``normal``
     in compression); ``mb`` [c,3] bending moment on body 2 (N m); ``kn``, ``ks`` (N/m), ``kr``
     (N m/rad); ``mu`` = tan(phi); ``roll`` = maxRollPl (m; the rolling cap is roll |F_n|);
-    ``cell`` [c,3] the periodic image of body 2 (int)."""
+    ``cell`` [c,3] the periodic image of body 2 (int). Rows sorted by (id1, id2): a scene saved and
+    loaded again (its interactions then in id order, rev_yade.scene.load_bytes) gives the same table."""
     from . import yadeenv
     rev.activate()
     real = [i for i in yadeenv.load().O.interactions if i.isReal]
@@ -157,7 +158,8 @@ def contact_table(rev) -> dict:
                kn=_scalars(phys, "kn"), ks=_scalars(phys, "ks"), kr=_scalars(phys, "kr"),
                mu=_scalars(phys, "tangensOfFrictionAngle"), roll=_scalars(phys, "maxRollPl"))
     out["cell"] = _vectors(real, "cellDist").astype(int)
-    return out
+    order = np.lexsort((out["id2"], out["id1"]))   # by ids: the same table whatever the container's order
+    return {k: v[order] for k, v in out.items()}
 
 
 def sphere_pairs(table: dict, sphere_ids) -> tuple[np.ndarray, np.ndarray]:

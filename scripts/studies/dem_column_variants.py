@@ -7,7 +7,8 @@ many zones reach p' ~ 0, the peak accelerations, the top zone's strain. Each run
         --variants default walls preshear2 n1000          # --report for the table
 
 A variant whose run directory holds results.h5 is not re-run. p' ~ 0: below 5 % of p'0. "First
-move": the sign of p' - p'0 when |p'/p'0 - 1| first exceeds 5 %. Compression-positive in the table.
+move": the sign of p' - p'0 when |p'/p'0 - 1| first exceeds 5 %. Compression-positive in the table
+(eps_a and q too; loading 'ext': eps_a decreasing over the last three rows).
 """
 from __future__ import annotations
 
@@ -50,10 +51,27 @@ def metrics(d) -> dict:
     acc = np.abs(d["nodes/acceleration"][..., 2]).max(0) / G_STANDARD
     ea = 100 * np.abs(ms.axial_strain(d["zones/strain"])).max(0)
     top = int(np.argmin(depth))
+    q = ms.triaxial_deviator(d["zones/effective_stress"])
+    eps = ms.axial_strain(d["zones/strain"])
+    collapse = []
+    for k in order:   # where p' first falls below 0.1 p'0: time, eps_a, its direction, q / p'0
+        i = np.nonzero(ratio[:, k] < 0.1)[0]
+        if not len(i):
+            collapse.append("-")
+            continue
+        i = int(i[0])
+        way = "ext" if eps[i, k] < eps[max(i - 3, 0), k] else "comp"
+        collapse.append(f"{d['time'][i]:.3f} s {100 * eps[i, k]:+.3f} % {way} q/p'0 {q[i, k] / p[0, k]:+.2f}")
+    unload = []   # the first unloading from K0 (q0 = 0.75 p'0) to q = 0: p'/p'0 and the eps_a it took
+    for k in order:
+        i = np.nonzero(q[:, k] <= 0.0)[0]
+        unload.append("-" if not len(i) else f"{ratio[i[0], k]:.2f} ({100 * (eps[i[0], k] - eps[0, k]):+.3f} %)")
     origin = json.loads(d["attrs"].get("provenance", "[]") or "[]")
     return {"first move of p' (bottom to top)": " ".join(first),
             "zones with p' ~ 0 at some time / at the end": f"{int((ratio <= P_ZERO).any(0).sum())} / "
                                                            f"{int((ratio[-1] <= P_ZERO).sum())}",
+            "p' < 0.1 p'0 first (bottom to top: t, eps_a, loading, q/p'0)": collapse,
+            "p'/p'0 at the first q = 0 (eps_a from the start), bottom to top": unload,
             "max p'/p'0 (bottom to top)": np.round(ratio.max(0)[order], 2).tolist(),
             "final p'/p'0 (bottom to top)": np.round(ratio[-1][order], 3).tolist(),
             "peak |a_z| (g), recorded nodes bottom to top": np.round(acc, 3).tolist(),
