@@ -86,11 +86,13 @@ def main(argv=None):
     ap.add_argument("--out", type=Path, default=Path("runs/column_variants"))
     ap.add_argument("--variants", nargs="+", default=["default", "walls"], choices=tuple(VARIANTS))
     ap.add_argument("--set", action="append", default=[], help="extra overrides for every variant")
+    ap.add_argument("--tag", default="", help="suffix of the run directories (e.g. another seed: --set material.seed=2 "
+                                              "--tag _seed2)")
     ap.add_argument("--report", action="store_true")
     a = ap.parse_args(argv)
     rows = {}
     for name in a.variants:
-        where = a.out / name
+        where = a.out / (name + a.tag)
         if not a.report and not (where / "results.h5").is_file():
             print(f"[variants] {name}: {' '.join(VARIANTS[name] + a.set) or '(as configured)'}", flush=True)
             run(CONFIG, where, overrides=VARIANTS[name] + a.set, figures=False)
@@ -98,7 +100,7 @@ def main(argv=None):
             rows[name] = metrics(read(where))
             (where / "metrics.json").write_text(json.dumps(rows[name], indent=1))
     for name, r in rows.items():
-        print(f"\n## {name}: {' '.join(VARIANTS[name] + a.set) or 'configs/column_default_dem.toml'}")
+        print(f"\n## {name}{a.tag}: {' '.join(VARIANTS[name] + a.set) or 'configs/column_default_dem.toml'}")
         for k, v in r.items():
             print(f"- {k}: {v}")
 
