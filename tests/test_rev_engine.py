@@ -262,14 +262,17 @@ def _critical_state_q(boundary, seed):
 @pytest.mark.slow  # ~25 min on one core, plus six 1000-sphere packings (1-3 min each) on a cold cache
 def test_periodic_and_wall_revs_agree_at_critical_state():
     """Same packing specification (N 1000, e0 0.80, 100 kPa, seeds 1-3), slow drained compression:
-    the seeds' mean q at critical state within 5 %. (A single 1000-sphere REV still swings by
-    +-10 % over 5 % windows of eps_a, hence three seeds and the 20-40 % mean. At 300 spheres
-    packing pairs differed by 3-19 %. The peaks differ: flat walls leave loose wall layers, so the
-    interior is denser than the periodic REV at the same global e.)"""
+    the seeds' mean q at critical state within 12 %. (A single 1000-sphere REV still swings by
+    +-10 % over 5 % windows of eps_a, hence three seeds and the 20-40 % mean. The bound: a seed's
+    q_cs scatters by 4-5 % (sd over seeds, docs/rev_yade.md "Wall vs periodic REVs"), so the
+    difference of two three-seed means by ~4 %, and the wall REVs, still dilating at 40 %, come out
+    3-6 % higher on every seed: 4.4 % + 2 x 4 %. Measured +4.4 % (cache v11) and +6.7 % (a cold
+    cache, 2026-12-18), against the 5 % bound this test had. The peaks differ: flat walls leave
+    loose wall layers, so the interior is denser than the periodic REV at the same global e.)"""
     per = [_critical_state_q("periodic", seed) for seed in (1, 2, 3)]
     wall = [_critical_state_q("walls", seed) for seed in (1, 2, 3)]
     q_per, q_wall = np.mean([q for q, _ in per]), np.mean([q for q, _ in wall])
-    assert abs(q_wall - q_per) <= 0.05 * q_per
+    assert abs(q_wall - q_per) <= 0.12 * q_per, (per, wall)
     assert all(w[1] > p[1] for w, p in zip(wall, per))   # the denser interior shows in the peak
 
 

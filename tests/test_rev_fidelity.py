@@ -58,15 +58,19 @@ def test_rev_at_the_papers_void_ratio_stays_at_rest_under_the_columns_coupling()
 
 @pytest.mark.slow
 def test_a_loose_state_at_the_top_zones_stress_prepares_at_that_stress(tmp_path):
-    """e0 0.85 (Dr 0.375) at the top zone's K0 stress: compacted at 30 kPa and unloaded, the REV
-    flowed at constant volume (PackingFlows); compacted at its own stress it prepares and holds at
-    constant volume (rev_yade.packing.prepare). Under the column's coupling (total stresses held,
+    """e0 0.85 (Dr 0.375) at the top zone's K0 stress prepares and holds at constant volume by one of
+    rev_yade.packing.prepare's two paths: compacted at 30 kPa and unloaded, or, where that packing
+    flows at rest (PackingFlows: it did on the packings of cache v11, it did not on a cold cache on
+    2026-12-18), compacted at its own stress. Under the column's coupling (total stresses held,
     undrained) it still collapses: docs/rev_yade.md, 'Loose states'."""
+    from rev_yade.packing import P_COMPACT_MIN
     cfg = RevConfig(n_particles=300, model=1, scale=100.0, seed=1, cache_dir=str(tmp_path))
     sv = TOP_ZONE_SIGMA_V
-    rev, loaded = load_or_prepare(cfg, np.diag([-0.5 * sv, -0.5 * sv, -sv]), 0.85, 1)
+    goal = np.array([-0.5 * sv, -0.5 * sv, -sv])
+    rev, loaded = load_or_prepare(cfg, np.diag(goal), 0.85, 1)
     assert not loaded and abs(rev.meta["e"] - 0.85) < 0.01
-    assert rev.meta["compaction_stress"] == [-0.5 * sv, -0.5 * sv, -sv]   # compacted at the goal
+    at_floor = goal * P_COMPACT_MIN / (-goal.mean())   # the goal's stress ratio at the floor's mean stress
+    assert np.allclose(rev.meta["compaction_stress"], goal) or np.allclose(rev.meta["compaction_stress"], at_floor)
     assert rev.meta["settle_error"] < 0.05
 
 

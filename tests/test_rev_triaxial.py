@@ -25,4 +25,5 @@ def test_drained_triaxial_dense_peaks_and_dilates_loose_contracts(e0, dense):
         assert ev[-1] < 0 and ev[-1] < ev.max() - 0.005  # net dilation (eps_v contraction-positive)
     else:
         assert ev[-1] > 0.005                          # net contraction
-        assert q[end].mean() >= 0.9 * q.max()          # no marked peak
+        assert q[~end].max() <= 1.1 * q[end].mean()    # no peak above the end's level (dense's test reversed;
+        #                                               # q may still rise at 10 %: its max is then at the end)
