@@ -3,9 +3,10 @@ registry and the config schema helpers engines validate their tables with. The b
 fvm: it imports nothing else from fvm."""
 from .elastic import LinearElastic
 from .measures import deviator, trace
-from .protocol import (Diagnostics, Material, MaterialLost, Microstructure, NominalCost, Probe, Snapshots, Timing,
-                       check_dt, check_spin, check_step, check_strain_rate, check_stress, diagnostics_of, timing_of)
+from .protocol import (Diagnostics, Material, MaterialLost, Microstructure, NominalCost, Probe, Provenance, Snapshots,
+                       Timing, check_dt, check_spin, check_step, check_strain_rate, check_stress, diagnostics_of,
+                       provenance_of, timing_of)
 
 __all__ = ["Material", "MaterialLost", "Diagnostics", "Microstructure", "Snapshots", "Probe", "Timing", "NominalCost",
-           "diagnostics_of", "timing_of", "check_stress", "check_strain_rate", "check_spin", "check_dt", "check_step",
-           "LinearElastic", "trace", "deviator"]
+           "Provenance", "diagnostics_of", "provenance_of", "timing_of", "check_stress", "check_strain_rate",
+           "check_spin", "check_dt", "check_step", "LinearElastic", "trace", "deviator"]

@@ -43,7 +43,8 @@ Optional capabilities are separate protocols, tested with ``isinstance``: :class
 (per-zone arrays the host records in results.h5), :class:`Microstructure` (more of them, on
 request: ``[output] microstructure``), :class:`Snapshots` (files of a zone's inner state at chosen
 times: ``[output] snapshots``), :class:`Probe` (a tangent response), :class:`Timing` (where the
-wall time goes) and :class:`NominalCost` (a deterministic cost per step for the checkpoint schedule).
+wall time goes), :class:`NominalCost` (a deterministic cost per step for the checkpoint schedule)
+and :class:`Provenance` (what each zone's initial state came from).
 """
 from __future__ import annotations
 
