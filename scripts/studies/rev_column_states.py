@@ -20,11 +20,12 @@ import json
 import math
 import pathlib
 import time
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from fvm.lab import element_test as et
+
+import rows as rowfile  # scripts/studies/rows.py (the script's folder is on sys.path)
 
 GAMMA_BUOYANT = (1950.0 - 1000.0) * 9.81      # N/m3: the default column's effective unit weight
 ZONE_DEPTH = {z: 10.5 - z for z in range(1, 11)}   # zone 1 at the base (centre 9.5 m deep)
@@ -139,26 +140,21 @@ def main(argv=None):
     ap.add_argument("--refabric", action="store_true", help="recompute every row's fabric from its cached packing")
     a = ap.parse_args(argv)
     path = pathlib.Path(a.out) / "rows.jsonl"
-    rows = [json.loads(x) for x in path.read_text().splitlines()] if path.exists() else []
+    rows = rowfile.read(path)
     if a.report:
         print(report(rows))
         return
     if a.refabric:
         path.write_text("".join(json.dumps(dict(r, fabric=packing_fabric(r))) + "\n" for r in rows))
         return
-    path.parent.mkdir(parents=True, exist_ok=True)
     done = {key(r) for r in rows}
     todo = [c for c in itertools.product(a.n, [a.model], a.scale, a.recipe, a.boundary, a.seeds, a.zones, a.e0,
                                          [a.inertial_number], [a.damping], a.preshear) if c not in done]
     print(f"{len(todo)} jobs ({len(done)} done)", flush=True)
-    with ProcessPoolExecutor(max_workers=a.jobs) as pool:
-        for row in pool.map(job, *zip(*todo)) if todo else ():
-            with open(path, "a") as f:
-                f.write(json.dumps(row) + "\n")
-            c, x = row["compression"], row["extension"]
-            print(f"N {row['n']} x{row['scale']:g} {row['recipe']} {row['boundary']} seed {row['seed']} zone {row['zone']} "
-                  f"e0 {row['e0']}: compression p' min {c['p_min']:.3f} ({c['response']}), extension p' min "
-                  f"{x['p_min']:.3f} ({x['response']}); {row['wall_s']:.0f} s", flush=True)
+    rowfile.run(path, job, todo, a.jobs, lambda row: (
+        f"N {row['n']} x{row['scale']:g} {row['recipe']} {row['boundary']} seed {row['seed']} zone {row['zone']} "
+        f"e0 {row['e0']}: compression p' min {row['compression']['p_min']:.3f} ({row['compression']['response']}), "
+        f"extension p' min {row['extension']['p_min']:.3f} ({row['extension']['response']}); {row['wall_s']:.0f} s"))
 
 
 if __name__ == "__main__":

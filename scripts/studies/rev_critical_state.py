@@ -14,15 +14,15 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import math
 import pathlib
 import time
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from fvm.lab import element_test as et
+
+import rows as rowfile  # scripts/studies/rows.py (the script's folder is on sys.path)
 
 CS_FROM, CS_TO = 0.25, 0.40      # eps_a window of the critical state
 
@@ -85,22 +85,18 @@ def main(argv=None):
     ap.add_argument("--report", action="store_true")
     a = ap.parse_args(argv)
     path = pathlib.Path(a.out) / "rows.jsonl"
-    rows = [json.loads(x) for x in path.read_text().splitlines()] if path.exists() else []
+    rows = rowfile.read(path)
     if a.report:
         print(report(rows))
         return
-    path.parent.mkdir(parents=True, exist_ok=True)
     done = {(r["n"], r["scale"], r["seed"], r["p0"], r["e0"]) for r in rows}
     todo = [(n, a.scale, s, p * 1e3, e0, a.max_strain, a.increment, a.inertial_number, a.recipe)
             for n, p, e0, s in itertools.product(a.n, a.p, a.e0, a.seeds) if (n, a.scale, s, p * 1e3, e0) not in done]
     print(f"{len(todo)} jobs", flush=True)
-    with ProcessPoolExecutor(max_workers=a.jobs) as pool:
-        for row in pool.map(job, *zip(*todo)) if todo else ():
-            with open(path, "a") as f:
-                f.write(json.dumps(row) + "\n")
-            print(f"N {row['n']} seed {row['seed']} p0 {row['p0'] / 1e3:g} kPa e0 {row['e0']}: e_cs {row['e_cs']:.4f} at "
-                  f"p' {row['p_cs'] / 1e3:.1f} kPa (Toyoura {toyoura_e_cs(row['p_cs']):.4f}), M {row['M']:.3f}, "
-                  f"end dilatancy {row['dilatancy_end']:+.3f}; {row['wall_s']:.0f} s", flush=True)
+    rowfile.run(path, job, todo, a.jobs, lambda row: (
+        f"N {row['n']} seed {row['seed']} p0 {row['p0'] / 1e3:g} kPa e0 {row['e0']}: e_cs {row['e_cs']:.4f} at "
+        f"p' {row['p_cs'] / 1e3:.1f} kPa (Toyoura {toyoura_e_cs(row['p_cs']):.4f}), M {row['M']:.3f}, "
+        f"end dilatancy {row['dilatancy_end']:+.3f}; {row['wall_s']:.0f} s"))
 
 
 if __name__ == "__main__":

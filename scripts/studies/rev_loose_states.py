@@ -15,13 +15,14 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import pathlib
 import time
 
 import numpy as np
 
 from fvm.lab import element_test as et
+
+import rows as rowfile  # scripts/studies/rows.py (the script's folder is on sys.path)
 
 GAMMA_BUOYANT = (1950.0 - 1000.0) * 9.81
 
@@ -56,16 +57,14 @@ def main(argv=None):
     ap.add_argument("--out", default="runs/loose_states")
     a = ap.parse_args(argv)
     path = pathlib.Path(a.out) / "rows.jsonl"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    rows = [json.loads(x) for x in path.read_text().splitlines()] if path.exists() else []
+    rows = rowfile.read(path)
     done = {(r["zone"], r["e0"], r["rolling"], r["seed"], r["n"]) for r in rows}
     from rev_yade.config import RevConfig
     for z, e0, rolling, seed in itertools.product(a.zones, a.e0, a.rolling, a.seeds):
         if (z, e0, RevConfig(compaction_rolling=rolling).compaction_rolling, seed, a.n) in done:
             continue
         row = job(z, e0, rolling, seed, a.n)
-        with open(path, "a") as f:
-            f.write(json.dumps(row) + "\n")
+        rowfile.append(path, row)
         what = row.get("refused") or (f"e {row['packing']['e']:.4f}, at rest drift {row['rest_drift']:.2%}")
         print(f"zone {z} e0 {e0} rolling {rolling} seed {seed}: {what}; {row['wall_s']:.0f} s", flush=True)
 

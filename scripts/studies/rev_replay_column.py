@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import pathlib
 import sys
 import time
@@ -23,6 +22,7 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
 from bench_rev_cost import zone_rates  # noqa: E402
+import rows as rowfile  # noqa: E402
 
 from fvm.material import measures as ms  # noqa: E402
 
@@ -104,18 +104,16 @@ def main(argv=None):
     a = ap.parse_args(argv)
     out = pathlib.Path(a.out)
     path = out / "rows.jsonl"
-    rows = [json.loads(x) for x in path.read_text().splitlines()] if path.exists() else []
+    rows = rowfile.read(path)
     if a.report:
         print(report(rows, out))
         return
-    out.mkdir(parents=True, exist_ok=True)
     done = {(r["run"], r["zone"], r["n"], r["scale"], r["recipe"], r["seed"], r["boundary"]) for r in rows}
     for z, n, s, rc, seed in itertools.product(a.zones, a.n, a.scale, a.recipe, a.seeds):
         if (a.run, z, n, s, rc, seed, a.boundary) in done:
             continue
         row = job(a.run, z, n, s, rc, seed, a.boundary)
-        with open(path, "a") as f:
-            f.write(json.dumps(row) + "\n")
+        rowfile.append(path, row)
         print(f"zone {z} N {n} x{s:g} {rc} seed {seed}: p'/p'0 min {row['p_min']:.3f}, end {row['p_end']:.3f} "
               f"(column {row['column_p_min']:.3f} / {row['column_p_end']:.3f}); {row['wall_s']:.0f} s", flush=True)
 

@@ -10,17 +10,18 @@ the packing's identity (key, e, coordination) and the cycles to p' < 0.5 p'0 and
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import pathlib
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from fvm.lab import element_test as et
+
 from fvm.material import measures as ms
+
+import rows as rowfile  # scripts/studies/rows.py (the script's folder is on sys.path)
 
 P0 = 60e3
 E0 = float(ms.void_ratio(0.59, 0.6, 1.0))
@@ -63,20 +64,13 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", default="runs/rev_seed_scan")
     a = ap.parse_args(argv)
-    out = pathlib.Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "rows.jsonl"
-    rows = map(json.loads, path.read_text().splitlines()) if path.exists() else ()
-    done = {(r["seed"], r["csr"], r["n"]) for r in rows}
-    todo = [(s, c) for c in a.csr for s in a.seeds if (s, c, a.n) not in done]
-    with ProcessPoolExecutor(max_workers=a.jobs) as pool:
-        for row in pool.map(job, *zip(*todo), [a.max_cycles] * len(todo), [a.n] * len(todo)) if todo else ():
-            with open(path, "a") as f:
-                f.write(json.dumps(row) + "\n")
-            print(f"seed {row['seed']} CSR {row['csr']}: p' < 0.5 p'0 at {row['cycles_to_half']} cycles, "
-                  f"< 5 % at {row['cycles_to_5pct']}, p' min {row['p_min_over_p0']:.3f} p'0 "
-                  f"(e {row['packing']['e']:.4f}, z {row['packing']['coordination']:.2f}, {row['wall_s']:.0f} s)",
-                  flush=True)
+    path = pathlib.Path(a.out) / "rows.jsonl"
+    done = {(r["seed"], r["csr"], r["n"]) for r in rowfile.read(path)}
+    todo = [(s, c, a.max_cycles, a.n) for c in a.csr for s in a.seeds if (s, c, a.n) not in done]
+    rowfile.run(path, job, todo, a.jobs, lambda row: (
+        f"seed {row['seed']} CSR {row['csr']}: p' < 0.5 p'0 at {row['cycles_to_half']} cycles, "
+        f"< 5 % at {row['cycles_to_5pct']}, p' min {row['p_min_over_p0']:.3f} p'0 "
+        f"(e {row['packing']['e']:.4f}, z {row['packing']['coordination']:.2f}, {row['wall_s']:.0f} s)"))
     print("wrote", path)
 
 
