@@ -167,17 +167,22 @@ def layer_of_depth(d, depth) -> str:
     return ""
 
 
-def packing_notes(runs, k) -> str:
-    """What zone ``k``'s initial state came from in each run that records it (results.h5 attribute
-    ``provenance``: a DEM zone's packing), e.g. 'packing 3fa2c1 e 0.7646 z 4.05'; '' where none do."""
+def provenance(d) -> list[dict]:
+    """The run's results.h5 attribute ``provenance``: per zone, what its initial state came from (a DEM
+    zone's packing: key, e, coordination, ...); [] where the engine records none."""
     import json
-    notes = []
+    return json.loads(d.get("attrs", {}).get("provenance", "[]") or "[]")
+
+
+def packing_notes(runs) -> dict:
+    """What each zone's initial state came from in the runs that record it (:func:`provenance`):
+    {zone: 'packing 3fa2c1 e 0.7646 z 4.05; ...'}."""
+    notes: dict[int, list[str]] = {}
     for d in runs:
-        rows = {r["zone"]: r for r in json.loads(d.get("attrs", {}).get("provenance", "[]") or "[]")}
-        if k in rows:
-            r = rows[k]
-            notes.append(f"packing {r['key'][:6]} e {r['e']:.4f} z {r['mechanical_coordination']:.2f}")
-    return "; ".join(notes)
+        for r in provenance(d):
+            notes.setdefault(r["zone"], []).append(
+                f"packing {r['key'][:6]} e {r['e']:.4f} z {r['mechanical_coordination']:.2f}")
+    return {k: "; ".join(v) for k, v in notes.items()}
 
 
 def _grid(plt, n, cols, width=3.2, height=2.3):
@@ -199,9 +204,10 @@ def plot_stress_paths(runs, path, plt):
             axes[row, 0].plot(zp["x"][:, k], zp["y"][:, k], lw=0.7, label=d["label"])
             axes[row, 1].plot(zp["p"][:, k], zp["y"][:, k], lw=0.7, label=d["label"])
             axes[row, 0].set_ylabel(f"{depth[k]:.2f} m{layer_of_depth(d0, depth[k])}\n{zp['y_label']}", fontsize=8)
-            note = packing_notes(runs, k)
-            if note:
-                axes[row, 1].set_title(note, fontsize=6, loc="right")
+    notes = packing_notes(runs)
+    for row, k in enumerate(picks):
+        if k in notes:
+            axes[row, 1].set_title(notes[k], fontsize=6, loc="right")
     zp = zone_paths(d0)
     axes[-1, 0].set_xlabel(zp["x_label"])
     axes[-1, 1].set_xlabel("p' (kPa)")
@@ -221,13 +227,14 @@ def plot_p_effective(runs, path, plt):
     picks, depth = depth_picks(d0), zone_depths(d0)
     fig, axes = _grid(plt, len(picks), 2 if len(picks) > 1 else 1, width=4.2, height=1.6)
     flat = axes.ravel()
+    notes = packing_notes(runs)
     for d in runs:
         p = d["zones/mean_effective_stress"] / 1e3
         for ax, k in zip(flat, picks):
             ax.plot(record_time(d), p[:, k], lw=0.7, label=d["label"])
-            note = packing_notes(runs, k)
-            ax.set_title(f"{depth[k]:.2f} m{layer_of_depth(d0, depth[k])}" + (f"\n{note}" if note else ""),
-                         fontsize=8 if not note else 6)
+    for ax, k in zip(flat, picks):
+        title = f"{depth[k]:.2f} m{layer_of_depth(d0, depth[k])}"
+        ax.set_title(title + f"\n{notes[k]}" if k in notes else title, fontsize=6 if k in notes else 8)
     for ax in flat[:len(picks)]:
         ax.set_ylabel("p' (kPa)", fontsize=8)
         ax.tick_params(labelsize=7)

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..site.motion import G_STANDARD
 from .plots import (plot_inertial_number, plot_p_effective, plot_run, plot_spectra, plot_stress_paths, pyplot,
-                    record_time, run_label, save_figure, time_offset, zone_depths, zone_paths)
+                    provenance, record_time, run_label, save_figure, time_offset, zone_depths, zone_paths)
 from .results import read, shaking_direction
 
 
@@ -183,7 +183,7 @@ def summary(run_dirs, out_dir) -> Path:
 def provenance_table(d) -> str:
     """An HTML table of what each zone's initial state came from (results.h5 attribute ``provenance``:
     a DEM zone's packing, key, e and coordination, since a seed does not pin a packing), or ''."""
-    rows = json.loads(d.get("attrs", {}).get("provenance", "[]") or "[]")
+    rows = provenance(d)
     if not rows:
         return ""
     depth = zone_depths(d)

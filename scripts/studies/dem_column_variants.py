@@ -22,7 +22,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 from fvm.app.api import read, run  # noqa: E402
-from fvm.io.plots import zone_depths  # noqa: E402
+from fvm.io.plots import provenance, zone_depths  # noqa: E402
 from fvm.material import measures as ms  # noqa: E402
 from fvm.site.motion import G_STANDARD  # noqa: E402
 
@@ -66,7 +66,7 @@ def metrics(d) -> dict:
     for k in order:
         i = np.nonzero(q[:, k] <= 0.0)[0]
         unload.append("-" if not len(i) else f"{ratio[i[0], k]:.2f} ({100 * (eps[i[0], k] - eps[0, k]):+.3f} %)")
-    origin = json.loads(d["attrs"].get("provenance", "[]") or "[]")
+    origin = provenance(d)
     return {"first move of p' (bottom to top)": " ".join(first),
             "zones with p' ~ 0 at some time / at the end": f"{int((ratio <= P_ZERO).any(0).sum())} / "
                                                            f"{int((ratio[-1] <= P_ZERO).sum())}",

@@ -37,7 +37,8 @@ def unload(key: str, zone: int, e0: float, seed: int, inertial: float, max_strai
     def carrying(table):
         fn = np.linalg.norm(table["fn"], axis=1)
         sphere = np.isin(table["id1"], rev.sphere_ids) & np.isin(table["id2"], rev.sphere_ids)
-        return {(int(a), int(b)) for a, b, f, s in zip(table["id1"], table["id2"], fn, sphere) if s and f > 0}
+        keep = sphere & (fn > 0)
+        return set(zip(table["id1"][keep].tolist(), table["id2"][keep].tolist()))
 
     t0 = contact_table(rev)
     before, net0 = carrying(t0), network_measures(t0, rev.sphere_ids)
