@@ -36,3 +36,13 @@ def test_digest_cli_exit_code(tmp_path):
     assert digest.main([str(tmp_path / "a.h5"), "--against", str(ref)]) == 0
     _write(tmp_path / "a.h5", np.zeros(4))
     assert digest.main([str(tmp_path / "a.h5"), "--against", str(ref)]) == 1
+
+
+def test_digest_root_names_files_from_a_folder(tmp_path):
+    for run in ("old", "new"):
+        (tmp_path / run / "col").mkdir(parents=True)
+        _write(tmp_path / run / "col" / "r.h5", np.ones(4))
+    ref = tmp_path / "ref.json"
+    old, new = tmp_path / "old", tmp_path / "new"
+    assert digest.main([str(old / "col/r.h5"), "--root", str(old), "--json", str(ref)]) == 0
+    assert digest.main([str(new / "col/r.h5"), "--root", str(new), "--against", str(ref)]) == 0

@@ -2,6 +2,7 @@
 
     python -m fvm.io.digest runs/a/results.h5 [more.h5 ...] [--json out.json]
     python -m fvm.io.digest --against old.json runs/a/results.h5 ...   # exit 1 on any difference
+    python -m fvm.io.digest --root runs/a --json a.json runs/a/*/results.h5   # files named from runs/a
 
 Hashes the array bytes (dtype and shape included) of each dataset, not the file: attributes carry
 wall-clock times and the software's commit, which differ between two runs of the same physics.
@@ -52,8 +53,9 @@ def main(argv=None) -> int:
     ap.add_argument("files", nargs="+", help="HDF5 files (results.h5, zones.h5, element-test .h5)")
     ap.add_argument("--json", help="write {file: {dataset: sha256}} here")
     ap.add_argument("--against", help="a JSON written by --json: report every difference, exit 1 on any")
+    ap.add_argument("--root", help="name the files by their path from this folder (to compare two run trees)")
     args = ap.parse_args(argv)
-    new = {str(p): digest(p) for p in args.files}
+    new = {str(Path(p).relative_to(args.root) if args.root else p): digest(p) for p in args.files}
     if args.json:
         Path(args.json).write_text(json.dumps(new, indent=1, sort_keys=True))
     if not args.against:
