@@ -19,6 +19,7 @@ from . import psd
 # wall contacts, periodic packings unchanged; 12 = compaction recipe in the key, PackingFlows check)
 CACHE_VERSION = {"periodic": 12, "walls": 12}
 ROLLING = ("scaled", "zero", "full")   # named rolling frictions while compacting (packing.compact)
+COMPACTION_FLOOR = 30e3   # Pa: default lowest compaction mean stress (packing.prepare)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +43,7 @@ class RevConfig:
     compaction: str = "k0"          # under the goal's stress ratio, or 'isotropic' (packing.compact)
     compaction_rolling: str = "scaled"  # rolling friction while compacting: mu_r mu_c/mu, 'zero', 'full' (mu_r) or a number
     preshear: int = 0               # drained unload-reload cycles goal -> isotropic (same p) -> goal after consolidation
+    compaction_floor: float = COMPACTION_FLOOR  # Pa: compaction at max(p_goal, floor); 0: every packing at its own stress
     prep_max_steps: int | None = None  # per servo stage; None: 60000 (N/300)^(1/3)
     cache_dir: str | None = None    # default $GEOMS_CACHE or ~/.cache/geomultiscale/packings
 
@@ -59,6 +61,7 @@ class RevConfig:
             ("compaction", self.compaction in ("isotropic", "k0")),
             ("compaction_rolling", self.compaction_rolling in ROLLING or _nonnegative(self.compaction_rolling)),
             ("preshear", self.preshear >= 0),
+            ("compaction_floor", self.compaction_floor >= 0),
         ]
         for name, ok in checks:
             if not ok:
@@ -109,6 +112,9 @@ class RevConfig:
             fields["roll"] = self.compaction_rolling
         if self.preshear:
             fields["pre"] = int(self.preshear)
+        p = float(-np.trace(goal) / 3)
+        if max(p, self.compaction_floor) != max(p, COMPACTION_FLOOR):   # only where the floor changes
+            fields["floor"] = float(self.compaction_floor)             # the compaction stress
         return hashlib.sha1(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:20]
 
     def to_dict(self) -> dict:

@@ -47,6 +47,7 @@ FIELD_DOCS = {
     "compaction": ("", "`k0` (under the zone's stress ratio) or `isotropic`"),
     "compaction_rolling": ("", "rolling friction while compacting: `scaled`, `zero`, `full` or a number"),
     "preshear": ("", "drained unload-reload shear cycles after consolidation (0: none)"),
+    "compaction_floor": ("Pa", "compaction at max(p_goal, floor); 0: every packing at its own stress"),
     "prep_max_steps": ("", "DEM steps per servo stage while preparing (default 60000 (N/300)^(1/3))"),
     "cache_dir": ("", "packing cache (default $GEOMS_CACHE or ~/.cache/geomultiscale/packings)"),
 }

@@ -2,7 +2,7 @@
 
 The REV is servo-driven (strain rate proportional to the stress error, `Rev.servo`): compaction
 with a compaction friction mu_c (rolling friction scaled alike, mu_r,c = mu_r mu_c / mu) to the
-goal's stress ratio at max(p_goal, P_COMPACT_MIN) (``compaction = "k0"``, the default: the packing
+goal's stress ratio at max(p_goal, compaction_floor) (``compaction = "k0"``, the default: the packing
 forms under its zone's K0 deviator, as a deposit does) or to its mean stress by isotropic straining
 (``"isotropic"``), then mu and mu_r restored on all contacts, then consolidation to the full goal
 stress (each component within stress_tol/4 of |p_goal|, unbalanced force ratio < 0.01), then
@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import RevConfig
+from .config import COMPACTION_FLOOR, RevConfig
 from .scene import Rev
 
 # (mu_c, e) first guess only: 0 and 0.6 from yade-notes (N 1000, 100 kPa); 0.167-0.354 measured with
@@ -31,7 +31,7 @@ from .scene import Rev
 _PRIOR = np.array([[0.0, 0.552], [0.167, 0.697], [0.28, 0.758], [0.354, 0.805], [0.6, 0.984]])
 PRIOR_SLOPE = float((_PRIOR[3, 1] - _PRIOR[1, 1]) / (_PRIOR[3, 0] - _PRIOR[1, 0]))  # de/dmu_c ~ 0.58
 MU_C_MAX = 1.0
-P_COMPACT_MIN = 30e3   # Pa: lowest compaction mean stress (see prepare)
+P_COMPACT_MIN = COMPACTION_FLOOR   # Pa: the default lowest compaction mean stress (see prepare)
 MAX_SERVO_FAILURES = 3  # servo runs out of budget -> RuntimeError
 SETTLE_ROUNDS = 4       # hold / re-servo rounds after consolidation
 FLOW_AT_REST = 0.05     # stress change / p' in a quiet spell beyond which a packing flows at rest
@@ -146,34 +146,45 @@ def void_ratio_limits(cfg: RevConfig, p: float, seeds=(1, 2, 3)) -> dict:
 def prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) -> Rev:
     """Build a REV at void ratio e0 (+-e_tol) and stress [3,3] (tension-positive, Pa).
 
-    Compaction at max(p_goal, P_COMPACT_MIN): below a few tens of kPa a quasi-static compaction
-    needs ~1/sqrt(p) more steps (rate cap I <= PREP_INERTIAL) and its e(mu_c) is noisier; the
-    packing is then unloaded to the goal by the consolidation servo (e changes by ~1e-4 with these
-    stiff contacts). A loose packing unloaded so may not hold at rest (`PackingFlows`: at 3 kPa e0
-    0.85 flowed, 18 % of p' in a quiet spell); it is then compacted at the goal stress itself, as
-    the top of a deposit is, with sqrt(P_COMPACT_MIN / p) x the steps and mu_c at most
-    mu (above it e falls: restoring mu lets the contacts slide; 3 kPa, e 0.883 at mu_c 0.61,
-    0.852-0.869 at 0.81-1.0)."""
+    Compaction at max(p_goal, cfg.compaction_floor) (default 30 kPa, COMPACTION_FLOOR): below a few
+    tens of kPa a quasi-static compaction needs ~1/sqrt(p) more steps (rate cap I <= PREP_INERTIAL)
+    and its e(mu_c) is noisier; the packing is then unloaded to the goal by the consolidation servo
+    (e changes by ~1e-4 with these stiff contacts). A loose packing unloaded so may not hold at rest
+    (`PackingFlows`: at 3 kPa e0 0.85 flowed, 18 % of p' in a quiet spell); it is then compacted at
+    the goal stress itself, as the top of a deposit is. A packing compacted at its own stress below
+    COMPACTION_FLOOR (that fallback, or a lower cfg.compaction_floor) gets mu_c at most mu (above it e falls: restoring mu lets the contacts slide; 3 kPa,
+    e 0.883 at mu_c 0.61, 0.852-0.869 at 0.81-1.0)."""
     goal = check_goal(cfg, stress)
     p = -np.trace(goal) / 3
     t0 = time.time()
-    iso = np.eye(3) * -max(p, P_COMPACT_MIN)
-    if cfg.compaction == "k0":   # the goal's stress ratio, at the compaction mean stress
-        iso = goal * (np.trace(iso) / np.trace(goal))
+    p_c = max(p, cfg.compaction_floor)
+    at_goal = goal if cfg.compaction == "k0" else np.eye(3) * -p
+    if p_c == p and p < COMPACTION_FLOOR:
+        return _prepare(cfg, goal, e0, seed, at_goal, _budget(cfg, p), min(cfg.mu, MU_C_MAX), t0, log)
     try:
-        return _prepare(cfg, goal, e0, seed, iso, prep_budget(cfg), MU_C_MAX, t0, log)
+        return _prepare(cfg, goal, e0, seed, _compaction_goal(cfg, goal, p_c), _budget(cfg, p_c), MU_C_MAX, t0, log)
     except PackingFlows as unloaded:
-        if p >= P_COMPACT_MIN:
+        if p_c == p:
             raise
         if log:
-            log(f"  {unloaded}\n  -> compacting at the goal stress instead of {P_COMPACT_MIN / 1e3:g} kPa")
-        at_goal = goal if cfg.compaction == "k0" else np.eye(3) * -p
-        budget = int(prep_budget(cfg) * np.sqrt(P_COMPACT_MIN / p))
+            log(f"  {unloaded}\n  -> compacting at the goal stress instead of {p_c / 1e3:g} kPa")
         try:
-            return _prepare(cfg, goal, e0, seed, at_goal, budget, min(cfg.mu, MU_C_MAX), t0, log)
+            return _prepare(cfg, goal, e0, seed, at_goal, _budget(cfg, p), min(cfg.mu, MU_C_MAX), t0, log)
         except (ValueError, RuntimeError) as exc:
-            raise type(exc)(f"{exc}. Compacted at {P_COMPACT_MIN / 1e3:g} kPa and unloaded instead: "
-                            f"{unloaded}") from None
+            raise type(exc)(f"{exc}. Compacted at {p_c / 1e3:g} kPa and unloaded instead: {unloaded}") from None
+
+
+def _compaction_goal(cfg: RevConfig, goal: np.ndarray, p_c: float) -> np.ndarray:
+    """The compaction target [3,3] at mean stress p_c (Pa, compression +): the goal's stress ratio
+    ('k0') or isotropic."""
+    iso = np.eye(3) * -p_c
+    return goal * (np.trace(iso) / np.trace(goal)) if cfg.compaction == "k0" else iso
+
+
+def _budget(cfg: RevConfig, p_c: float) -> int:
+    """DEM steps per servo stage of a preparation compacted at mean stress p_c (Pa, compression +):
+    prep_budget, times sqrt(COMPACTION_FLOOR / p_c) below COMPACTION_FLOOR (quasi-static rates ~ sqrt(p))."""
+    return prep_budget(cfg) if p_c >= COMPACTION_FLOOR else int(prep_budget(cfg) * np.sqrt(COMPACTION_FLOOR / p_c))
 
 
 def _prepare(cfg: RevConfig, goal: np.ndarray, e0: float, seed: int, iso: np.ndarray, budget: int,

@@ -239,3 +239,30 @@ def test_an_isotropic_goal_has_one_key_however_it_is_spelled():
     """np.diag([-p] * 3) has +0.0 off the diagonal, -p * np.eye(3) has -0.0: one packing, one key."""
     cfg = RevConfig(n_particles=300, model=1, scale=10.0)
     assert cfg.packing_key(np.diag([-60e3] * 3), 0.7, 1) == cfg.packing_key(-60e3 * np.eye(3), 0.7, 1)
+
+
+def test_compaction_floor_sets_the_compaction_stress_and_the_key_only_where_it_acts(monkeypatch):
+    """compaction at max(p_goal, compaction_floor): the default (30 kPa) compacts a 5 kPa goal at
+    30 kPa at the goal's stress ratio; floor 0 at the goal itself, with sqrt(30 / 5) x the servo
+    steps; a 60 kPa goal is compacted at its own stress either way, under one key."""
+    from rev_yade import packing
+    seen = []
+
+    def fake(cfg, goal, e0, seed, iso, budget, mu_c_max, t0, log):
+        seen.append((np.diag(iso).copy(), budget, mu_c_max))
+        return None
+
+    monkeypatch.setattr(packing, "_prepare", fake)
+    low, high = np.diag([-2.5e3, -2.5e3, -10e3]), np.diag([-30e3, -30e3, -120e3])
+    default, floor0 = testing.test_config(), testing.test_config(compaction_floor=0.0)
+    packing.prepare(default, low, 0.7, 1)
+    packing.prepare(floor0, low, 0.7, 1)
+    packing.prepare(floor0, high, 0.7, 1)
+    assert np.allclose(seen[0][0], [-15e3, -15e3, -60e3]) and seen[0][1] == packing.prep_budget(default)
+    assert np.array_equal(seen[1][0], np.diag(low))
+    assert seen[1][1] == int(packing.prep_budget(floor0) * np.sqrt(6.0)) and seen[1][2] == floor0.mu
+    assert np.allclose(seen[2][0], np.diag(high)) and seen[2][1] == packing.prep_budget(floor0)
+    assert default.packing_key(low, 0.7, 1) != floor0.packing_key(low, 0.7, 1)
+    assert default.packing_key(high, 0.7, 1) == floor0.packing_key(high, 0.7, 1)
+    with pytest.raises(ValueError, match="compaction_floor"):
+        testing.test_config(compaction_floor=-1.0)

@@ -35,6 +35,7 @@ VARIANTS = {
     "e072": ["material.relative_density=0.70"],               # e0 0.72: the REV's CSL lies ~0.05 below Toyoura's
     "n1000": ["material.n_particles=1000"],
     "scale10": ["material.scale=10"],
+    "floor0": ["material.compaction_floor=0"],                # every zone compacted at its own stress (not 30 kPa)
 }
 P_ZERO, MOVE = 0.05, 0.05
 

@@ -20,7 +20,7 @@ sv = (1950.0 - 1000.0) * 9.81 * (10.5 - (zone + 1))
 cfg = RevConfig(n_particles=300, model=1, scale=100.0, seed=1, cache_dir=sys.argv[3])
 goal = packing.check_goal(cfg, np.diag([-0.5 * sv, -0.5 * sv, -sv]))
 p = -np.trace(goal) / 3
-budget = int(packing.prep_budget(cfg) * np.sqrt(packing.P_COMPACT_MIN / p))
+budget = int(packing.prep_budget(cfg) * np.sqrt(packing.P_COMPACT_MIN / p) * float(sys.argv[4] if len(sys.argv) > 4 else 1))
 rev = packing._prepare(cfg, goal, e0, 1, goal, budget, min(cfg.mu, packing.MU_C_MAX), time.time(),
                        lambda m: print(m, flush=True))
 key = cfg.packing_key(goal, e0, 1) + "_atgoal"
