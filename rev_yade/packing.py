@@ -152,8 +152,9 @@ def prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) 
     (e changes by ~1e-4 with these stiff contacts). A loose packing unloaded so may not hold at rest
     (`PackingFlows`: at 3 kPa e0 0.85 flowed, 18 % of p' in a quiet spell); it is then compacted at
     the goal stress itself, as the top of a deposit is. A packing compacted at its own stress below
-    COMPACTION_FLOOR (that fallback, or a lower cfg.compaction_floor) gets mu_c at most mu (above it e falls: restoring mu lets the contacts slide; 3 kPa,
-    e 0.883 at mu_c 0.61, 0.852-0.869 at 0.81-1.0)."""
+    COMPACTION_FLOOR (that fallback, or a lower cfg.compaction_floor) gets mu_c at most mu (above
+    it e falls: restoring mu lets the contacts slide; 3 kPa, e 0.883 at mu_c 0.61, 0.852-0.869 at
+    0.81-1.0)."""
     goal = check_goal(cfg, stress)
     p = -np.trace(goal) / 3
     t0 = time.time()
