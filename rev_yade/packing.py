@@ -184,8 +184,10 @@ def _compaction_goal(cfg: RevConfig, goal: np.ndarray, p_c: float) -> np.ndarray
 
 def _budget(cfg: RevConfig, p_c: float) -> int:
     """DEM steps per servo stage of a preparation compacted at mean stress p_c (Pa, compression +):
-    prep_budget, times sqrt(COMPACTION_FLOOR / p_c) below COMPACTION_FLOOR (quasi-static rates ~ sqrt(p))."""
-    return prep_budget(cfg) if p_c >= COMPACTION_FLOOR else int(prep_budget(cfg) * np.sqrt(COMPACTION_FLOOR / p_c))
+    prep_budget, times COMPACTION_FLOOR / p_c below COMPACTION_FLOOR. Measured: at 3.1 kPa (the
+    default column's top zone, e0 0.76, N 300) 3.1 x failed 3 of 6 trials (unbalanced force
+    0.013-0.025 against 0.01); 9.3 x converged in 3 of 3 (docs/column_vs_paper.md, section 6)."""
+    return prep_budget(cfg) if p_c >= COMPACTION_FLOOR else int(prep_budget(cfg) * COMPACTION_FLOOR / p_c)
 
 
 def _prepare(cfg: RevConfig, goal: np.ndarray, e0: float, seed: int, iso: np.ndarray, budget: int,

@@ -243,8 +243,7 @@ def test_an_isotropic_goal_has_one_key_however_it_is_spelled():
 
 def test_compaction_floor_sets_the_compaction_stress_and_the_key_only_where_it_acts(monkeypatch):
     """compaction at max(p_goal, compaction_floor): the default (30 kPa) compacts a 5 kPa goal at
-    30 kPa at the goal's stress ratio; floor 0 at the goal itself, with sqrt(30 / 5) x the servo
-    steps; a 60 kPa goal is compacted at its own stress either way, under one key."""
+    30 kPa at the goal's stress ratio; floor 0 at the goal itself, with 30 / 5 x the servo steps; a 60 kPa goal is compacted at its own stress either way, under one key."""
     from rev_yade import packing
     seen = []
 
@@ -260,7 +259,7 @@ def test_compaction_floor_sets_the_compaction_stress_and_the_key_only_where_it_a
     packing.prepare(floor0, high, 0.7, 1)
     assert np.allclose(seen[0][0], [-15e3, -15e3, -60e3]) and seen[0][1] == packing.prep_budget(default)
     assert np.array_equal(seen[1][0], np.diag(low))
-    assert seen[1][1] == int(packing.prep_budget(floor0) * np.sqrt(6.0)) and seen[1][2] == floor0.mu
+    assert seen[1][1] == int(packing.prep_budget(floor0) * 6.0) and seen[1][2] == floor0.mu
     assert np.allclose(seen[2][0], np.diag(high)) and seen[2][1] == packing.prep_budget(floor0)
     assert default.packing_key(low, 0.7, 1) != floor0.packing_key(low, 0.7, 1)
     assert default.packing_key(high, 0.7, 1) == floor0.packing_key(high, 0.7, 1)

@@ -58,7 +58,8 @@ def main(argv=None) -> int:
     new = {str(Path(p).relative_to(args.root) if args.root else p): digest(p) for p in args.files}
     if args.json:
         Path(args.json).write_text(json.dumps(new, indent=1, sort_keys=True))
-    if not args.against:
+        print(f"{sum(len(s) for s in new.values())} datasets of {len(new)} files -> {args.json}")
+    elif not args.against:
         for path, sums in new.items():
             for name, h in sorted(sums.items()):
                 print(f"{h}  {path}:{name}")
