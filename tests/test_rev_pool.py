@@ -243,7 +243,8 @@ def test_an_isotropic_goal_has_one_key_however_it_is_spelled():
 
 def test_compaction_floor_sets_the_compaction_stress_and_the_key_only_where_it_acts(monkeypatch):
     """compaction at max(p_goal, compaction_floor): the default (30 kPa) compacts a 5 kPa goal at
-    30 kPa at the goal's stress ratio; floor 0 at the goal itself, with 30 / 5 x the servo steps; a 60 kPa goal is compacted at its own stress either way, under one key."""
+    30 kPa at the goal's stress ratio; floor 0 at the goal itself, with 30 / 5 x the servo steps;
+    a 60 kPa goal is compacted at its own stress either way, under one key."""
     from rev_yade import packing
     seen = []
 
