@@ -8,7 +8,7 @@ over-corrects the elastic xx-yy mode otherwise)
 with x the unknown strain components solved each step by a *predictor*: a tangent (the engine's
 elastic ``moduli()`` in strain-driven tests, an isotropic secant learnt from the observed response
 in stress-driven ones) plus the part of the last step's response that tangent did not explain
-(for independently held lateral stresses only its mean part, see ``run``), forgotten at every load
+(for independently held lateral stresses only its mean part, see :class:`Servo`), forgotten at every load
 reversal. Nothing is re-tried, so engines that cannot undo a step (DEM)
 work unchanged; the stress error left by a step is fed back into the next target. The achieved
 error is reported (``servo_error`` = max |C sigma - target| / p'0 over the run).
@@ -29,10 +29,11 @@ from ..material import measures as ms
 
 VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
 QROW = np.array([0.5, 0.5, -1, 0, 0, 0.])  # q = (s_xx + s_yy)/2 - s_zz of a tension-positive Voigt stress
+ONE = np.array([1, 1, 1, 0, 0, 0.])        # the Voigt identity
 KINDS = ("triaxial", "cyclic_triaxial", "simple_shear", "hold", "creep")
 DRAINAGE = ("drained", "isochoric", "biot")
 OVERSHOOT = 0.04   # cyclic: largest q beyond +-amp a step may reach, as a fraction of amp
-GAIN_MIN = 1.0 / 64   # cyclic: least servo gain (halved on each sign-alternating error, see run)
+GAIN_MIN = 1.0 / 64   # cyclic: least servo gain (halved on each sign-alternating error, see Servo)
 SECANT_MEMORY = 0.5   # cyclic: weight of the past steps in the learnt shear secant, per step
 LAG_RIDGE = 0.1       # lag servo: ridge on the lagged modulus, relative to the weighted e.e
 LAG_MIN_CONDITION = 0.1   # lag servo: least det / (a11 a22) of the fit's normal equations to use it
@@ -71,7 +72,7 @@ class ElementTest:
     max_steps: int = 2_000_000
     strain_cap: float = 2e-3           # max |d eps| per step the servo may ask for
     feedforward: float = 1.0           # weight of the unexplained response fed forward
-    lag_servo: bool = False            # cyclic: fit and invert a lagged shear response (see run)
+    lag_servo: bool = False            # cyclic: fit and invert a lagged shear response (see Servo)
     biot_modulus: float = 2.2e9 / 0.4  # Pa (water 2.2 GPa / porosity 0.4)
     biot_alpha: float = 1.0
     record_every: int = 1
@@ -116,7 +117,7 @@ def control(spec: ElementTest) -> Control:
     if spec.kind == "triaxial":
         if spec.drainage == "isochoric":
             return Control(np.array([0.5, 0.5, -1, 0, 0, 0.]) * spec.direction, np.zeros((6, 0)), np.zeros((0, 6)), d)
-        # sigma_xx, sigma_yy each held; only their mean's unexplained response is fed forward (see run)
+        # sigma_xx, sigma_yy each held; only their mean's unexplained response is fed forward (see Servo)
         return Control(-e[2] * spec.direction, e[:, [0, 1]], e[[0, 1]], d, np.full((2, 2), 0.5))
     if spec.kind == "hold":
         if spec.drainage == "isochoric":
@@ -206,6 +207,314 @@ class ElementResult:
         return out
 
 
+class Drainage:
+    """The pore water: 'drained' (none), 'isochoric' (the excess pore pressure is what holds the lateral,
+    in simple shear the vertical, total stress while the volume is fixed kinematically by the control law)
+    or 'biot' (du = -M alpha d eps_v, total = sigma' - alpha u I)."""
+
+    def __init__(self, spec: ElementTest, sig0: np.ndarray):
+        self.spec, self.sig0 = spec, sig0
+        self.biot = spec.drainage == "biot"
+        self.a2M = spec.biot_alpha ** 2 * spec.biot_modulus if self.biot else 0.0   # alpha^2 M: the water's stiffness
+
+    def total(self, s: np.ndarray, u: float) -> np.ndarray:
+        """Voigt total stress, tension positive, of effective stress ``s`` and pore pressure ``u``."""
+        v = to_voigt(s)
+        return v - self.spec.biot_alpha * u * ONE if self.biot else v
+
+    def stepped(self, u: float, de_t: np.ndarray) -> float:
+        """The pore pressure after a strain increment (Biot)."""
+        return u - self.spec.biot_modulus * self.spec.biot_alpha * float(np.trace(de_t)) if self.biot else u
+
+    def settled(self, u: float, sig: np.ndarray) -> float:
+        """The pore pressure that holds the total stress of an isochoric test at effective stress ``sig``."""
+        if self.spec.drainage != "isochoric":
+            return u
+        ax = 2 if self.spec.kind == "simple_shear" else 0
+        return float(sig[ax, ax] - self.sig0[ax, ax])
+
+
+class StrainControlled:
+    """Triaxial (axial strain) or simple shear (gamma_xz) driven at ``strain_increment`` per step, stopped
+    at ``max_strain``; the held stress rows keep their initial values."""
+    phase, overshoot, dq = 0.0, 0.0, 0.0
+
+    def __init__(self, spec: ElementTest, sig0: np.ndarray, held: np.ndarray):
+        self.spec, self.target, self.events = spec, held.copy(), {}
+
+    def advance(self, sig: np.ndarray) -> bool:
+        """Set this step's target; True at a load reversal (the servo forgets what it learnt)."""
+        return False
+
+    def limit(self, material, de: np.ndarray, scale: float, sig: np.ndarray) -> float:
+        """The step's scale factor, reduced where this loading needs it."""
+        return scale
+
+    def done(self, sig: np.ndarray, eps: np.ndarray, progress) -> bool:
+        strain = abs(float(ms.axial_strain(eps))) if self.spec.kind == "triaxial" else abs(float(ms.shear_strain(eps)))
+        return strain >= self.spec.max_strain - 1e-12
+
+
+class AtRest(StrainControlled):
+    """Hold or creep: no drive, the held rows at their initial values for ``max_steps`` steps."""
+
+    def done(self, sig, eps, progress) -> bool:
+        return False
+
+
+class StressCycles:
+    """Cyclic triaxial, stress-controlled: the q target ramps by dq = stress_increment p'0 per step between
+    q_static +- 2 CSR p'0 and reverses within 2 % of a limit; no step may carry q past a limit by more than
+    OVERSHOOT of the amplitude. Records the cycles to the liquefaction events; stops at ``target_da``
+    (double amplitude of eps_a) or ``max_cycles``."""
+
+    def __init__(self, spec: ElementTest, sig0: np.ndarray, held: np.ndarray):
+        self.spec, self.held = spec, held
+        self.q_static = float(ms.triaxial_deviator(sig0)[0])
+        self.amp = 2.0 * spec.csr * spec.p0
+        self.dq = spec.stress_increment * spec.p0
+        self.qdir, self.q_t, self.phase = 1.0, self.q_static, 0.0
+        self.hc_ext = [0.0, 0.0, 0.0, 0.0]   # (cur max, cur min, prev max, prev min) of eps_a
+        self.K_max = self.G_max = self.overshoot = 0.0
+        self.target, self.events = held.copy(), {}
+
+    def advance(self, sig: np.ndarray) -> bool:
+        """Advance the q target, reversing at +-amp; True at a reversal."""
+        reset = False
+        q_new = self.q_t + self.qdir * self.dq
+        lim = self.q_static + self.qdir * self.amp
+        if self.qdir * (q_new - lim) >= 0.0:
+            q_new = lim
+        q_now = float(ms.triaxial_deviator(sig))
+        if self.q_t == lim and abs(q_now - lim) <= 0.02 * self.amp:
+            self.qdir = -self.qdir
+            reset = True
+            self.hc_ext[2:] = self.hc_ext[:2]
+            # the new target starts from q as it is: from the limit it would first drive q on towards the
+            # old limit (reversal happens within 2 % of it), with the stiff secant of a reset, and q
+            # overshot there (issue 14)
+            q_new = q_now + self.qdir * self.dq
+        self.phase += abs(q_new - self.q_t) / (4.0 * self.amp)
+        self.q_t = q_new
+        self.target = self.held.copy()
+        self.target[-1] = self.q_t   # row [0.5, 0.5, -1] of the tension-positive total stress is q
+        return reset
+
+    def limit(self, material, de: np.ndarray, scale: float, sig: np.ndarray) -> float:
+        """No step may carry q past its limit by more than OVERSHOOT amp, even if elastic with the stiffest
+        moduli seen so far: a liquefied DEM REV reports the moduli of its few contacts, and its network
+        re-forms within a step as it dilates."""
+        K_el, G_el = (float(v[0]) for v in material.moduli())
+        self.K_max, self.G_max = max(self.K_max, K_el), max(self.G_max, G_el)
+        dq_elastic = float(QROW @ elastic_tangent(self.K_max, self.G_max) @ de) * scale
+        side = 1.0 if dq_elastic > 0 else -1.0     # towards either limit
+        room = side * (self.q_static + side * self.amp - float(ms.triaxial_deviator(sig))) + OVERSHOOT * self.amp
+        if side * dq_elastic > room > 0:
+            scale *= room / (side * dq_elastic)
+        return scale
+
+    def done(self, sig: np.ndarray, eps: np.ndarray, progress) -> bool:
+        e_a = float(ms.axial_strain(eps))
+        self.hc_ext[0] = max(self.hc_ext[0], e_a)
+        self.hc_ext[1] = min(self.hc_ext[1], e_a)
+        pn = float(ms.mean_stress(sig))
+        self.overshoot = max(self.overshoot, (abs(float(ms.triaxial_deviator(sig)) - self.q_static) - self.amp) / self.amp)
+        da = max(self.hc_ext[0], self.hc_ext[2]) - min(self.hc_ext[1], self.hc_ext[3])
+        self._events(pn, e_a, da)
+        if progress is not None:
+            progress(self.phase, f"p'/p'0 {pn / self.spec.p0:.3f}, double amplitude {da:.2%}")
+        return da >= self.spec.target_da or self.phase >= self.spec.max_cycles
+
+    def _events(self, pn: float, e_a: float, da: float) -> None:
+        """Cycles to p' < 5 % p'0, to double amplitudes 1, 2, 5, 9 % and to single amplitude 9 %."""
+        ev = self.events
+        if "N_liquefaction" not in ev and pn < 0.05 * self.spec.p0:
+            ev["N_liquefaction"] = self.phase
+        for lvl in (0.01, 0.02, 0.05, 0.09):
+            key = f"N_DA_{lvl:g}"
+            if key not in ev and da >= lvl:
+                ev[key] = self.phase
+        if "N_SA_0.09" not in ev and abs(e_a) >= 0.09:
+            ev["N_SA_0.09"] = self.phase
+
+
+LOADINGS = {"triaxial": StrainControlled, "simple_shear": StrainControlled, "hold": AtRest, "creep": AtRest,
+            "cyclic_triaxial": StressCycles}
+
+
+class Servo:
+    """The predictor of the unknown strain components x (module docstring): x solves
+    J x = target - C sigma_total - c - (the response still expected), with J a tangent: the engine's elastic
+    ``moduli()`` in strain-driven tests, an isotropic secant (Ks, Gs) learnt from the observed response in
+    stress-driven ones. What a step's response leaves unexplained is fed forward to the next (for two
+    independently held lateral stresses only its mean); everything learnt is forgotten at a load reversal.
+    ``lag_servo`` (cyclic) fits ds = 2 G0 de + 2 G1 de_prev instead and subtracts the lagged part; without
+    it a cyclic q error that rings from step to step halves the gain."""
+
+    def __init__(self, material, spec: ElementTest, ctl: Control, pores: Drainage):
+        self.material, self.spec, self.ctl, self.pores = material, spec, ctl, pores
+        self.k = ctl.A.shape[1]
+        cyc = spec.kind == "cyclic_triaxial"
+        self.memory = SECANT_MEMORY if cyc else 0.0   # weight of the past steps in the learnt secant
+        self.lag = cyc and spec.lag_servo
+        self.guard = cyc and not spec.lag_servo        # the ringing guard on the gain
+        self.gain, self.err_prev, self.error = 1.0, 0.0, 0.0   # gain, last step's q error (Pa), max error / p'0
+        self.dev_prev = np.zeros((3, 3))   # lag servo: the last step's deviatoric strain increment
+        self.lag_sums = np.zeros(5)        # lag servo: weighted e.e, e.e', e'.e', s.e, s.e'
+        self.G_lag = 0.0                   # lag servo: the lagged shear modulus (Pa), <= 0 relaxes
+
+    def restart(self) -> None:
+        """Forget what was learnt (first step, load reversal); the secant starts from ``moduli()``."""
+        self.sec_num = self.sec_den = 0.0
+        self.unfed_gain, self.unfed_fit = 1.0, np.zeros(2)
+        self.lag_sums[:] = 0.0
+        self.G_lag = 0.0
+        self.unexplained = np.zeros(self.k)
+        self.Ks, self.Gs = (float(v[0]) for v in self.material.moduli())
+
+    def tangent(self, K: float, G: float) -> np.ndarray:
+        """Voigt stiffness of the skeleton (K, G) and the pore water, on total stress."""
+        return elastic_tangent(K, G) + self.pores.a2M * np.outer(ONE, ONE)
+
+    def predict(self, sig: np.ndarray, u: float, target: np.ndarray, b: np.ndarray, restart: bool) -> np.ndarray:
+        """x for this step (before the gain and the strain cap)."""
+        if not self.k:
+            return np.zeros(0)
+        ctl = self.ctl
+        self.y_now = ctl.C @ self.pores.total(sig, u)
+        K, G = (float(v[0]) for v in self.material.moduli())
+        Tt = self.tangent(K, G)
+        J_el, c_el = ctl.C @ Tt @ ctl.A, ctl.C @ Tt @ b
+        if restart:
+            self.restart()
+        if ctl.drive != 0.0:   # strain-driven: elastic tangent
+            self.J, self.c = J_el, c_el
+        else:                  # stress-driven: isotropic secant tangent (Ks, Gs) learnt below
+            self.J = ctl.C @ self.tangent(self.Ks, self.Gs) @ ctl.A
+            self.c = np.zeros(self.k)
+        wanted = target - self.y_now - self.c - self.pending()
+        if ctl.feed is not None:   # the unfed mode's correction, scaled up by its learnt gain
+            wanted = ctl.feed @ wanted + self.unfed_gain * (wanted - ctl.feed @ wanted)
+        return np.linalg.solve(self.J, wanted)
+
+    def pending(self) -> np.ndarray:
+        """The response expected from past steps. The last step's unexplained response is fed forward,
+        projected by ctl.feed: for two independently held lateral stresses only its mean. Their difference
+        is a mode that the yield surface relaxes by itself; fed back into itself it grew step by step from
+        round-off, with a factor -1.11 at a relaxation of 0.58 per step, and the result depended on the
+        CPU's BLAS kernel (issue 12); left to the proportional correction it decays by the relaxation
+        factor. The lag servo: the response still to come from the last step replaces it."""
+        if self.lag:
+            return self.ctl.C @ to_voigt(2.0 * self.G_lag * self.dev_prev)
+        feed = self.unexplained if self.ctl.feed is None else self.ctl.feed @ self.unexplained
+        return self.spec.feedforward * feed
+
+    def learn(self, sig: np.ndarray, sig_new: np.ndarray, u_new: float, de_t: np.ndarray, x: np.ndarray,
+              scale: float) -> None:
+        """Learn from the step just taken (x and the prediction scaled by ``scale``)."""
+        if not self.k:
+            return
+        ctl = self.ctl
+        dy = ctl.C @ self.pores.total(sig_new, u_new) - self.y_now
+        self.unexplained = dy - self.J @ x - scale * self.c
+        if ctl.feed is not None:
+            self.unfed_gain, self.unfed_fit = learn_unfed_gain(ctl.feed, self.J @ x, dy - scale * self.c,
+                                                               self.unfed_fit, self.spec.p0)
+        if ctl.drive == 0.0:
+            self.learn_secant(sig_new - sig, de_t)
+
+    def learn_secant(self, ds_t: np.ndarray, de_t: np.ndarray) -> None:
+        """Observed secant moduli (Ks, Gs), bounded by the elastic ones."""
+        K_el, G_el = (float(v[0]) for v in self.material.moduli())
+        dev_e = de_t - np.trace(de_t) / 3.0 * np.eye(3)
+        ee = float(np.sum(dev_e * dev_e))
+        if ee > 0:
+            # cyclic: least squares over the recent steps, not the last one alone (memory 0): a wall REV's
+            # stress lags its strain (about half of a step's response relaxes in the next), so a small step
+            # after a larger one saw a secant near zero or negative, and the next step jumped by the strain cap
+            dev_s = ds_t - np.trace(ds_t) / 3.0 * np.eye(3)
+            self.sec_num = self.memory * self.sec_num + float(np.sum(dev_s * dev_e))
+            self.sec_den = self.memory * self.sec_den + ee
+            self.Gs = min(max(self.sec_num / (2 * self.sec_den), 1e-6 * G_el), 2.0 * G_el)
+            if self.lag:
+                self.learn_lag(ee, dev_e, dev_s, G_el)
+            self.dev_prev = dev_e
+        dv = float(np.trace(de_t))
+        if abs(dv) > 1e-14 and self.pores.a2M == 0.0:  # with a Biot modulus dv is tiny and noisy
+            self.Ks = min(max(float(np.trace(ds_t)) / 3.0 / dv, 1e-6 * K_el), 2.0 * K_el)
+
+    def learn_lag(self, ee: float, dev_e: np.ndarray, dev_s: np.ndarray, G_el: float) -> None:
+        """ds = 2 G0 de + 2 G1 de_prev by weighted least squares (ridge on G1, which is unidentifiable when
+        the increments repeat: only G0 + G1 is seen then)."""
+        prev = self.dev_prev
+        self.lag_sums[:] = self.memory * self.lag_sums + [ee, float(np.sum(dev_e * prev)), float(np.sum(prev * prev)),
+                                                          float(np.sum(dev_s * dev_e)), float(np.sum(dev_s * prev))]
+        a11, a12, a22, b1, b2 = self.lag_sums
+        ridge = LAG_RIDGE * a11
+        det = a11 * (a22 + ridge) - a12 * a12
+        if det > LAG_MIN_CONDITION * a11 * (a22 + ridge):   # else the plain secant
+            g0 = (b1 * (a22 + ridge) - a12 * b2) / det
+            g1 = (a11 * b2 - a12 * b1) / det
+            # the immediate modulus is at least the relaxed (plain) secant: G1 <= 0
+            self.Gs = min(max(0.5 * g0, self.Gs), 2.0 * G_el)
+            self.G_lag = min(max(0.5 * g1, -self.Gs), 0.0)
+        else:
+            self.G_lag = 0.0
+
+    def check(self, sv: np.ndarray, target: np.ndarray, dq: float) -> None:
+        """The error left by the step (total Voigt stress ``sv``), and the ringing guard: a q error that
+        changes sign from step to step and exceeds the target's own step is the servo ringing: a response
+        that lags its strain (a wall REV's stress relaxes by about half in the next step) taught it a secant
+        near zero; halve the gain, recover it once quiet (the lag servo models the lag instead, at gain 1)."""
+        if self.k:
+            self.error = max(self.error, float(np.abs(self.ctl.C @ sv - target).max()) / self.spec.p0)
+        if self.guard:
+            e_q = float(self.ctl.C[-1] @ sv - target[-1])
+            ringing = e_q * self.err_prev < 0 and min(abs(e_q), abs(self.err_prev)) > dq
+            self.gain = max(0.5 * self.gain, GAIN_MIN) if ringing else min(1.0, 1.25 * self.gain)
+            self.err_prev = e_q
+
+
+@dataclass
+class Point:
+    """The material point's state: effective stress and strain (tension positive), excess pore pressure
+    (compression positive), time."""
+    sig: np.ndarray
+    eps: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+    u: float = 0.0
+    t: float = 0.0
+
+
+class Recorder:
+    """The time histories of an element test."""
+
+    def __init__(self):
+        self.rec = {c: [] for c in COLUMNS}
+        self.stress, self.strain = [], []
+
+    def __call__(self, pt: Point, phase: float) -> None:
+        rec, sig, eps = self.rec, pt.sig, pt.eps
+        rec["time"].append(pt.t)
+        rec["eps_a"].append(float(ms.axial_strain(eps)))
+        rec["eps_v"].append(float(ms.volumetric_strain(eps)))
+        rec["gamma"].append(float(ms.shear_strain(eps)))
+        rec["q"].append(float(ms.triaxial_deviator(sig)))
+        rec["p"].append(float(ms.mean_stress(sig)))
+        rec["tau"].append(float(sig[0, 2]))
+        rec["pore_pressure"].append(pt.u)
+        rec["cycle"].append(phase)
+        self.stress.append(sig.copy())
+        self.strain.append(eps.copy())
+
+    def result(self, spec: ElementTest, engine: str, servo: Servo, loading) -> ElementResult:
+        arr = {c: np.asarray(v, float) for c, v in self.rec.items()}
+        sd = asdict(spec)
+        sd["zone_data"] = {kk: np.asarray(vv).tolist() for kk, vv in spec.zone_data.items()}
+        return ElementResult(**arr, stress=np.array(self.stress), strain=np.array(self.strain), spec=sd,
+                             engine=engine, servo_error=servo.error, overshoot=loading.overshoot,
+                             events=loading.events)
+
+
 def run(material, spec: ElementTest, engine: str = "", progress=None) -> ElementResult:
     """Run ``spec`` on a Material (only the protocol is used). Returns an ElementResult.
     ``progress(done, extra)``, if given, is called after every step of a cyclic test with the
@@ -213,223 +522,44 @@ def run(material, spec: ElementTest, engine: str = "", progress=None) -> Element
     sig0 = spec.initial_stress()
     material.initialize(sig0.copy(), **spec.zone_data)
     ctl = control(spec)
-    k = ctl.A.shape[1]
-    sig = sig0[0].copy()                  # effective, tension positive
-    eps = np.zeros((3, 3))
-    u = 0.0                               # excess pore pressure (compression positive)
-    held = ctl.C @ to_voigt(sig)          # held total stress rows (initial values)
-    target = held.copy()
-    one = np.array([1, 1, 1, 0, 0, 0.])
-    a2M = spec.biot_alpha ** 2 * spec.biot_modulus if spec.drainage == "biot" else 0.0
-    p0 = spec.p0
-
-    def total(s, uu):  # Voigt total stress, tension positive
-        v = to_voigt(s)
-        return v - spec.biot_alpha * uu * one if spec.drainage == "biot" else v
-
-    def reduced_elastic(b):
-        K, G = (float(v[0]) for v in material.moduli())
-        Tt = elastic_tangent(K, G) + a2M * np.outer(one, one)
-        return ctl.C @ Tt @ ctl.A, ctl.C @ Tt @ b
-
-    cyc = spec.kind == "cyclic_triaxial"
-    qrow = QROW
-    q_static = float(ms.triaxial_deviator(sig0)[0])
-    amp = 2.0 * spec.csr * p0
-    dq = spec.stress_increment * p0
-    qdir, q_t, phase = 1.0, q_static, 0.0
-    hc_ext = [0.0, 0.0, 0.0, 0.0]         # (cur max, cur min, prev max, prev min) of eps_a
-    rec = {c: [] for c in COLUMNS}
-    rec_s, rec_e = [], []
-    events: dict = {}
-    servo_err = overshoot = K_max = G_max = 0.0
-    gain, err_prev = 1.0, 0.0             # cyclic: servo gain, last step's q error (Pa)
-    lag = cyc and spec.lag_servo
-    dev_prev = np.zeros((3, 3))           # lag servo: the last step's deviatoric strain increment
-    lag_sums = np.zeros(5)                # lag servo: weighted e.e, e.e', e'.e', s.e, s.e'
-    G_lag = 0.0                           # lag servo: the lagged shear modulus (Pa), <= 0 relaxes
-    t = 0.0
-
-    def record():
-        e_a = float(ms.axial_strain(eps))
-        rec["time"].append(t)
-        rec["eps_a"].append(e_a)
-        rec["eps_v"].append(float(ms.volumetric_strain(eps)))
-        rec["gamma"].append(float(ms.shear_strain(eps)))
-        rec["q"].append(float(ms.triaxial_deviator(sig)))
-        rec["p"].append(float(ms.mean_stress(sig)))
-        rec["tau"].append(float(sig[0, 2]))
-        rec["pore_pressure"].append(u)
-        rec["cycle"].append(phase)
-        rec_s.append(sig.copy())
-        rec_e.append(eps.copy())
-
-    record()
+    pores = Drainage(spec, sig0[0])
+    pt = Point(sig0[0].copy())
+    loading = LOADINGS[spec.kind](spec, sig0, ctl.C @ to_voigt(pt.sig))   # held: the initial total stress rows
+    servo = Servo(material, spec, ctl, pores)
+    record = Recorder()
+    record(pt, loading.phase)
     for it in range(1, spec.max_steps + 1):
-        reset = False
-        if cyc:  # advance the q target, reversing at +-amp
-            q_new = q_t + qdir * dq
-            lim = q_static + qdir * amp
-            if qdir * (q_new - lim) >= 0.0:
-                q_new = lim
-            q_now = float(ms.triaxial_deviator(sig))
-            if q_t == lim and abs(q_now - lim) <= 0.02 * amp:
-                qdir = -qdir
-                reset = True
-                hc_ext[2:] = hc_ext[:2]
-                # the new target starts from q as it is: from the limit it would first drive q on
-                # towards the old limit (reversal happens within 2 % of it), with the stiff secant of
-                # a reset, and q overshot there (issue 14)
-                q_new = q_now + qdir * dq
-            phase += abs(q_new - q_t) / (4.0 * amp)
-            q_t = q_new
-            target = held.copy()
-            target[-1] = q_t   # row [0.5, 0.5, -1] of the tension-positive total stress is q
-        b = ctl.b * ctl.drive
-        x = np.zeros(k)
-        if k:
-            y_now = ctl.C @ total(sig, u)
-            J_el, c_el = reduced_elastic(b)
-            if reset or it == 1:
-                sec_num = sec_den = 0.0
-                unfed_gain, unfed_fit = 1.0, np.zeros(2)
-                lag_sums[:] = 0.0
-                G_lag = 0.0
-                unexplained = np.zeros(k)
-                Ks, Gs = (float(v[0]) for v in material.moduli())
-            if ctl.drive != 0.0:   # strain-driven: elastic tangent
-                J, c = J_el, c_el
-            else:                  # stress-driven: isotropic secant tangent (Ks, Gs) learnt below
-                J = ctl.C @ (elastic_tangent(Ks, Gs) + a2M * np.outer(one, one)) @ ctl.A
-                c = np.zeros(k)
-            # the last step's unexplained response is fed forward, projected by ctl.feed: for two
-            # independently held lateral stresses only its mean. Their difference is a mode that the
-            # yield surface relaxes by itself; fed back into itself it grew step by step from
-            # round-off, with a factor -1.11 at a relaxation of 0.58 per step, and the result
-            # depended on the CPU's BLAS kernel (issue 12); left to the proportional correction it
-            # decays by the relaxation factor.
-            feed = unexplained if ctl.feed is None else ctl.feed @ unexplained
-            pending = spec.feedforward * feed
-            if lag:   # the response still to come from the last step replaces the fed-forward part
-                pending = ctl.C @ to_voigt(2.0 * G_lag * dev_prev)
-            wanted = target - y_now - c - pending
-            if ctl.feed is not None:   # the unfed mode's correction, scaled up by its learnt gain
-                wanted = ctl.feed @ wanted + unfed_gain * (wanted - ctl.feed @ wanted)
-            x = np.linalg.solve(J, wanted)
-        x *= gain
-        de = b + ctl.A @ x
-        nrm = np.linalg.norm(de)
-        scale = min(1.0, spec.strain_cap / nrm) if nrm > 0 else 1.0
-        if cyc:   # no step may carry q past its limit by more than OVERSHOOT amp, even if elastic
-            # with the stiffest moduli seen so far: a liquefied DEM REV reports the moduli of its
-            # few contacts, and its network re-forms within a step as it dilates
-            K_el, G_el = (float(v[0]) for v in material.moduli())
-            K_max, G_max = max(K_max, K_el), max(G_max, G_el)
-            dq_elastic = float(qrow @ elastic_tangent(K_max, G_max) @ de) * scale
-            side = 1.0 if dq_elastic > 0 else -1.0     # towards either limit
-            room = side * (q_static + side * amp - float(ms.triaxial_deviator(sig))) + OVERSHOOT * amp
-            if side * dq_elastic > room > 0:
-                scale *= room / (side * dq_elastic)
-        de *= scale
-        x *= scale
-        de_t = from_voigt(de)
-        sig_new = material.step((de_t / spec.dt)[None], spec.dt)[0]
-        u_new = u - spec.biot_modulus * spec.biot_alpha * float(np.trace(de_t)) if spec.drainage == "biot" else u
-        if k:
-            dy = ctl.C @ total(sig_new, u_new) - y_now
-            unexplained = dy - J @ x - scale * c
-            if ctl.feed is not None:
-                unfed_gain, unfed_fit = learn_unfed_gain(ctl.feed, J @ x, dy - scale * c, unfed_fit, p0)
-            if ctl.drive == 0.0:  # observed secant moduli, bounded by the elastic ones
-                K_el, G_el = (float(v[0]) for v in material.moduli())
-                ds_t = sig_new - sig
-                dev_e = de_t - np.trace(de_t) / 3.0 * np.eye(3)
-                ee = float(np.sum(dev_e * dev_e))
-                if ee > 0:
-                    # cyclic: least squares over the recent steps, not the last one alone (memory 0): a
-                    # wall REV's stress lags its strain (about half of a step's response relaxes in the
-                    # next), so a small step after a larger one saw a secant near zero or negative, and
-                    # the next step jumped by the strain cap
-                    memory = SECANT_MEMORY if cyc else 0.0
-                    dev_s = ds_t - np.trace(ds_t) / 3.0 * np.eye(3)
-                    sec_num = memory * sec_num + float(np.sum(dev_s * dev_e))
-                    sec_den = memory * sec_den + ee
-                    Gs = min(max(sec_num / (2 * sec_den), 1e-6 * G_el), 2.0 * G_el)
-                    if lag:
-                        # ds = 2 G0 de + 2 G1 de_prev by weighted least squares (ridge on G1, which is
-                        # unidentifiable when the increments repeat: only G0 + G1 is seen then)
-                        lag_sums[:] = memory * lag_sums + [ee, float(np.sum(dev_e * dev_prev)),
-                                                           float(np.sum(dev_prev * dev_prev)),
-                                                           float(np.sum(dev_s * dev_e)), float(np.sum(dev_s * dev_prev))]
-                        a11, a12, a22, b1, b2 = lag_sums
-                        ridge = LAG_RIDGE * a11
-                        det = a11 * (a22 + ridge) - a12 * a12
-                        if det > LAG_MIN_CONDITION * a11 * (a22 + ridge):   # else the plain secant
-                            g0 = (b1 * (a22 + ridge) - a12 * b2) / det
-                            g1 = (a11 * b2 - a12 * b1) / det
-                            # the immediate modulus is at least the relaxed (plain) secant: G1 <= 0
-                            Gs = min(max(0.5 * g0, Gs), 2.0 * G_el)
-                            G_lag = min(max(0.5 * g1, -Gs), 0.0)
-                        else:
-                            G_lag = 0.0
-                    dev_prev = dev_e
-                dv = float(np.trace(de_t))
-                if abs(dv) > 1e-14 and a2M == 0.0:  # with a Biot modulus dv is tiny and noisy
-                    Ks = min(max(float(np.trace(ds_t)) / 3.0 / dv, 1e-6 * K_el), 2.0 * K_el)
-        u = u_new
-        sig = sig_new
-        eps = eps + de_t
-        t += spec.dt
-        sv = to_voigt(sig)
-        if spec.drainage == "biot":
-            sv = sv - spec.biot_alpha * u * one
-        if k:
-            err = float(np.abs(ctl.C @ sv - target).max()) / p0
-            servo_err = max(servo_err, err)
-        if cyc and not lag:   # a q error that changes sign from step to step and exceeds the target's
-            # own step is the servo ringing: a response that lags its strain (a wall REV's stress relaxes
-            # by about half in the next step) taught it a secant near zero; halve the gain, recover it
-            # once quiet (the lag servo models the lag instead, at gain 1)
-            e_q = float(ctl.C[-1] @ sv - target[-1])
-            ringing = e_q * err_prev < 0 and min(abs(e_q), abs(err_prev)) > dq
-            gain = max(0.5 * gain, GAIN_MIN) if ringing else min(1.0, 1.25 * gain)
-            err_prev = e_q
-        if spec.drainage == "isochoric":  # excess pore pressure holding the lateral/vertical total stress
-            ax = 2 if spec.kind == "simple_shear" else 0
-            u = float(sig[ax, ax] - sig0[0, ax, ax])
-        e_a = float(ms.axial_strain(eps))
-        hc_ext[0] = max(hc_ext[0], e_a)
-        hc_ext[1] = min(hc_ext[1], e_a)
+        reset = loading.advance(pt.sig)
+        step(material, spec, pt, loading, servo, restart=reset or it == 1)
         if it % spec.record_every == 0:
-            record()
-        pn = float(ms.mean_stress(sig))
-        if cyc:
-            overshoot = max(overshoot, (abs(float(ms.triaxial_deviator(sig)) - q_static) - amp) / amp)
-            if "N_liquefaction" not in events and pn < 0.05 * p0:
-                events["N_liquefaction"] = phase
-            da = max(hc_ext[0], hc_ext[2]) - min(hc_ext[1], hc_ext[3])
-            for lvl in (0.01, 0.02, 0.05, 0.09):
-                key = f"N_DA_{lvl:g}"
-                if key not in events and da >= lvl:
-                    events[key] = phase
-            if "N_SA_0.09" not in events and abs(e_a) >= 0.09:
-                events["N_SA_0.09"] = phase
-            if progress is not None:
-                progress(phase, f"p'/p'0 {pn / p0:.3f}, double amplitude {da:.2%}")
-            if da >= spec.target_da or phase >= spec.max_cycles:
-                break
-        elif spec.kind not in ("hold", "creep"):
-            strain = abs(e_a) if spec.kind == "triaxial" else abs(float(ms.shear_strain(eps)))
-            if strain >= spec.max_strain - 1e-12:
-                break
+            record(pt, loading.phase)
+        if loading.done(pt.sig, pt.eps, progress):
+            break
     if it % spec.record_every:
-        record()
-    arr = {c: np.asarray(v, float) for c, v in rec.items()}
-    sd = asdict(spec)
-    sd["zone_data"] = {kk: np.asarray(vv).tolist() for kk, vv in spec.zone_data.items()}
-    return ElementResult(**arr, stress=np.array(rec_s), strain=np.array(rec_e), spec=sd,
-                         engine=engine or type(material).__name__, servo_error=servo_err, overshoot=overshoot,
-                         events=events)
+        record(pt, loading.phase)
+    return record.result(spec, engine or type(material).__name__, servo, loading)
+
+
+def step(material, spec: ElementTest, pt: Point, loading, servo: Servo, restart: bool) -> None:
+    """One step of the test: the servo's strain increment, capped at ``strain_cap`` and by the loading,
+    applied to the material; ``pt`` advanced."""
+    ctl, pores = servo.ctl, servo.pores
+    b = ctl.b * ctl.drive
+    x = servo.predict(pt.sig, pt.u, loading.target, b, restart)
+    x *= servo.gain
+    de = b + ctl.A @ x
+    nrm = np.linalg.norm(de)
+    scale = min(1.0, spec.strain_cap / nrm) if nrm > 0 else 1.0
+    scale = loading.limit(material, de, scale, pt.sig)
+    de *= scale
+    x *= scale
+    de_t = from_voigt(de)
+    sig_new = material.step((de_t / spec.dt)[None], spec.dt)[0]
+    u_new = pores.stepped(pt.u, de_t)
+    servo.learn(pt.sig, sig_new, u_new, de_t, x, scale)
+    pt.u, pt.sig, pt.eps, pt.t = u_new, sig_new, pt.eps + de_t, pt.t + spec.dt
+    servo.check(pores.total(pt.sig, pt.u), loading.target, loading.dq)
+    pt.u = pores.settled(pt.u, pt.sig)
 
 
 def write_csv(result: ElementResult, path) -> None:
