@@ -9,7 +9,7 @@ seed-3 packing, e 0.7638, came from such a cache: today's code makes e 0.7598). 
 ``data/reference/packing_fingerprint.json`` is a small packing prepared with the current code;
 ``tests/test_packing_fingerprint.py`` prepares it afresh and compares.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/packing_fingerprint.py [--write]
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.packing_fingerprint [--write]
 """
 from __future__ import annotations
 

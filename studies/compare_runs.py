@@ -2,7 +2,7 @@
 without flow): zones at p' ~ 0, final p'/p'0, peak r_u per zone, top-zone peak |eps_zz| and shear strain, peak
 surface acceleration, surface settlement at the end.
 
-    .venv/bin/python scripts/studies/compare_runs.py runs/dem_flow/undrained runs/dem_flow/k2e-4
+    .venv/bin/python -m studies.compare_runs runs/dem_flow/undrained runs/dem_flow/k2e-4
 
 p' ~ 0: p' <= 5 % of its initial value at some output time. Compression-positive in the table.
 """

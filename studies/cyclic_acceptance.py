@@ -1,8 +1,8 @@
 """Undrained cyclic triaxial acceptance cases of P2PSand (issue 13): p'0 = 60 kPa, isochoric,
 Dr 0.66 / CSR 0.147 and Dr 0.59 / CSR 0.163, each at dq = 0.002 p'0 and halved (0.001 p'0).
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/cyclic_acceptance.py [--out runs/cyclic]
-        [--old runs/cyclic_old] [--figures docs/figures] [--quick]
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.cyclic_acceptance [--out runs/cyclic]
+        [--old runs/cyclic_old] [--figures docs/figures] [--quick] [--smoke]
 
 Per run: p'/p'0 at the end of each of the first 10 cycles (q back to 0), N at p' < 5 % p'0, at
 DA 1 / 2 / 5 / 9 % and at SA 9 % (single amplitude, either side), min p'/p'0. Runs continue to
@@ -78,14 +78,15 @@ def main(argv=None):
     ap.add_argument("--old", default=None, help="directory of an earlier run of this script (first figure row)")
     ap.add_argument("--figures", default=None, help="directory for the figures (default: --out)")
     ap.add_argument("--quick", action="store_true", help="dq 0.002 p'0 only")
+    ap.add_argument("--smoke", action="store_true", help="dq 0.002 p'0 only, to one cycle (the CI's smoke test)")
     a = ap.parse_args(argv)
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     figs = pathlib.Path(a.figures) if a.figures else out
     summary = {}
     for name, (Dr, csr) in CASES.items():
-        for inc in INCREMENTS[:1] if a.quick else INCREMENTS:
-            r = run(P2PSand(), spec(Dr, csr, inc))
+        for inc in INCREMENTS[:1] if a.quick or a.smoke else INCREMENTS:
+            r = run(P2PSand(), spec(Dr, csr, inc, max_cycles=1.0 if a.smoke else MAX_CYCLES))
             key = f"{name}_dq{inc:g}"
             summary[key] = summarise(r)
             write_hdf5(r, out / f"{key}.h5")

@@ -14,13 +14,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO))
+REPO = Path(__file__).resolve().parents[1]
 from fvm.app.api import read, run  # noqa: E402
 from fvm.io.plots import provenance, zone_depths  # noqa: E402
 from fvm.material import measures as ms  # noqa: E402

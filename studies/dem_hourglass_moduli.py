@@ -7,22 +7,21 @@ tests/test_column_engines.py (unbalanced-force ratio 1e-2, at most 400 steps), o
 ``Pool.probe`` (central, +-1e-5, relaxed) along an isotropic (K = tr(dsigma) / 9), a simple-shear xz
 (G = dsigma_xz / 2) and an oedometric zz (M = dsigma_zz) strain. Writes ``OUT/dem_hourglass_moduli.json``.
 
-    PYTHONPATH=. OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/dem_hourglass_moduli.py --out runs/dem_moduli
+    PYTHONPATH=. OMP_NUM_THREADS=1 .venv/bin/python -m studies.dem_hourglass_moduli --out runs/dem_moduli
+        [--set KEY=VALUE ...] [--relax 2000]
 """
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from fvm.app import config as cfgmod  # noqa: E402
-from fvm.site.column import build_model  # noqa: E402
+from fvm.app import config as cfgmod
+from fvm.site.column import build_model
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "configs" / "column_default_dem.toml"
 OVERRIDES = ["equilibrium.ratio=1e-2", "equilibrium.max_steps=400", "material.workers=1"]
 DIRECTIONS = {"isotropic": np.eye(3), "shear_xz": np.array([[0.0, 0, 1], [0, 0, 0], [1, 0, 0]]),
@@ -32,14 +31,16 @@ DIRECTIONS = {"isotropic": np.eye(3), "shear_xz": np.array([[0.0, 0, 1], [0, 0, 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "dem_moduli")
+    ap.add_argument("--set", nargs="*", default=[], help="config overrides after the study's own (KEY=VALUE)")
+    ap.add_argument("--relax", type=int, default=2000, help="DEM steps of each quiet spell of the probes")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    cfg = cfgmod.load(CONFIG, overrides=OVERRIDES)
+    cfg = cfgmod.load(CONFIG, overrides=OVERRIDES + args.set)
     model = build_model(cfg)
     try:
         model.solve_equilibrium(cfg.equilibrium.ratio, cfg.equilibrium.max_steps)
         bulk, shear = model.material.moduli()
-        t = {k: model.material.probe(d) for k, d in DIRECTIONS.items()}
+        t = {k: model.material.probe(d, relax=args.relax) for k, d in DIRECTIONS.items()}
     finally:
         model.material.close()
     measured = {"K": np.trace(t["isotropic"], axis1=1, axis2=2) / 9, "G": t["shear_xz"][:, 0, 2] / 2,

@@ -15,7 +15,7 @@ code's own time-step sensitivity is the floor under which their difference means
 ``OUT/dm04_column_opensees.json`` (the numbers), the figures, and the histories (``OUT/cache/*.npz``, reused
 unless ``--fresh``).
 
-    PYTHONPATH=. OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/dm04_column_opensees.py --out docs/figures
+    PYTHONPATH=. OMP_NUM_THREADS=1 .venv/bin/python -m studies.dm04_column_opensees --out docs/figures
 """
 from __future__ import annotations
 
@@ -25,21 +25,17 @@ import os
 import sys
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from fvm.app import config as cfgmod  # noqa: E402
-from fvm.core.damping import RayleighDamping  # noqa: E402
-from fvm.io.data import root  # noqa: E402
-from fvm.material.elastic import LinearElastic  # noqa: E402
-from fvm.site.column import prepare_motion  # noqa: E402
-from peers import opensees_dm04_column as oc  # noqa: E402
+from fvm.app import config as cfgmod
+from fvm.core.damping import RayleighDamping
+from fvm.io.data import root
+from fvm.io.plots import pyplot
+from fvm.material.elastic import LinearElastic
+from fvm.site.column import prepare_motion
+from peers import opensees_dm04_column as oc
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 RECORD = str(root() / "ground_motions" / "RSN765_LOMAP_G01090.AT2")
 RAYLEIGH = RayleighDamping(0.02, 5.0)
 DT = 1e-3   # OpenSees Newmark step (s); dt/2 is run too
@@ -57,9 +53,11 @@ def column(void, elastic):
     return oc.Column(void_ratio=void, elastic=elastic, a0=RAYLEIGH.mass_coefficient, a1=RAYLEIGH.stiffness_coefficient)
 
 
-def run_case(name, cache: Path, fresh: bool) -> dict:
-    """{"host", "host_half", "peer", "peer_half"[, "p2psand"]}: ColumnResults (cached as npz)."""
-    void, elastic, strongest, duration = CASES[name]
+def run_case(name, cache: Path, fresh: bool, duration=None) -> dict:
+    """{"host", "host_half", "peer", "peer_half"[, "p2psand"]}: ColumnResults (cached as npz); ``duration``
+    (s) in place of the case's own."""
+    void, elastic, strongest, own = CASES[name]
+    duration = own if duration is None else duration
     c = column(void, elastic)
     engine = "elastic" if elastic else "dm04"
     material = (lambda: LinearElastic(*c.elastic_moduli())) if elastic else (lambda: None)
@@ -125,6 +123,7 @@ def profile(r) -> dict:
 
 
 def plot_histories(name, runs: dict, out: Path):
+    plt = pyplot()
     fig, axes = plt.subplots(3, 3, figsize=(13, 8.5), sharex=True)
     styles = {"host": ("C0", "-", "host (explicit FV, dm04)"), "peer": ("C1", "--", f"OpenSees dt {DT:g} s"),
               "peer_half": ("C3", ":", f"OpenSees dt {DT / 2:g} s")}
@@ -147,6 +146,7 @@ def plot_histories(name, runs: dict, out: Path):
 
 
 def plot_profiles(result: dict, out: Path):
+    plt = pyplot()
     prof = result["loose10"]["profile"]
     fig, axes = plt.subplots(1, 3, figsize=(12, 5), sharey=True)
     styles = {"p2psand": ("k", "s-", "host, P2PSand (Dr 0.25)"),
@@ -179,6 +179,8 @@ def main(argv=None):
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "column_peer")
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     ap.add_argument("--fresh", action="store_true", help="re-run the cached histories")
+    ap.add_argument("--duration", type=float, help="s of shaking in place of each case's (e.g. 0.05 with --cases floor: "
+                                                   "the CI's smoke test)")
     args = ap.parse_args(argv)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     cache = args.out / "cache"
@@ -186,7 +188,7 @@ def main(argv=None):
     path = args.out / "dm04_column_opensees.json"
     result = json.loads(path.read_text()) if path.is_file() else {}
     for name in args.cases:
-        runs = run_case(name, cache, args.fresh)
+        runs = run_case(name, cache, args.fresh, args.duration)
         result[name] = numbers(runs)
         plot_histories(name, runs, args.out)
         path.write_text(json.dumps(result, indent=1))

@@ -7,8 +7,8 @@ Per case: zones that reached p' <= 5 % of p'0 (and p' < 1 kPa), peak r_u per dep
 peak strains, the surface settlement (relative to the base) at the end of shaking and after the
 re-consolidation. Runs one case at a time, in-process (no results files).
 
-    PYTHONPATH=. OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/flow_column_study.py \
-        [--out runs/flow_study] [--reconsolidation 60]
+    PYTHONPATH=. OMP_NUM_THREADS=1 .venv/bin/python -m studies.flow_column_study \
+        [--out runs/flow_study] [--reconsolidation 60] [--set run.duration=2 ...]
 writes <out>/flow_column_study.json and <out>/flow_column_study.png.
 """
 from __future__ import annotations
@@ -25,7 +25,7 @@ from fvm.io.plots import pyplot, save_figure
 from fvm.material.measures import mean_stress
 from fvm.site.column import attach_base_motion, build_model, prepare_motion
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 CASES = [("undrained", None), ("sand k 2e-4", 2e-4), ("gravel k 1e-2", 1e-2)]
 
 
@@ -33,8 +33,8 @@ def overrides(k):
     return () if k is None else ('water.drainage="flow"', f"water.permeability={k}", 'water.drained=["zmax"]')
 
 
-def run_case(path: Path, k, reconsolidation: float, every: int = 20) -> dict:
-    c = config.load(path, overrides=overrides(k))
+def run_case(path: Path, k, reconsolidation: float, every: int = 20, extra=()) -> dict:
+    c = config.load(path, overrides=[*overrides(k), *extra])
     motion = prepare_motion(c)
     model = build_model(c)
     start = time.perf_counter()
@@ -65,11 +65,12 @@ def run_case(path: Path, k, reconsolidation: float, every: int = 20) -> dict:
             track["settlement"].append(float(-(m.u[top, 2] - m.u[base, 2])))
             track["ru_mid"].append(float(ru[mid_zone]))
 
-    model.run(motion.duration, observe, dt_refresh=run.DT_REFRESH_STEPS)
+    shaking = motion.duration if c.duration is None else min(c.duration, motion.duration)   # [run] duration caps it
+    model.run(shaking, observe, dt_refresh=run.DT_REFRESH_STEPS)
     shaking_end = float(-(model.u[top, 2] - model.u[base, 2]))
     ru_end = ((model.pore_pressure() - u0) / sv0).tolist()
     if reconsolidation > 0:
-        model.run(motion.duration + reconsolidation, observe, dt_refresh=run.DT_REFRESH_STEPS)
+        model.run(shaking + reconsolidation, observe, dt_refresh=run.DT_REFRESH_STEPS)
     final = float(-(model.u[top, 2] - model.u[base, 2]))
     depth = float(mesh.nodes[:, 2].max()) - mesh.zone_centroids()[:, 2]
     order = np.argsort(depth)
@@ -114,6 +115,7 @@ def main(argv=None):
     ap.add_argument("--out", default="runs/flow_study")
     ap.add_argument("--reconsolidation", type=float, default=60.0)
     ap.add_argument("--configs", nargs="*", default=["column_p2psand_dr60.toml", "column_p2psand_dr25.toml"])
+    ap.add_argument("--set", nargs="*", default=[], help="config overrides for every case (KEY=VALUE)")
     ap.add_argument("--replot", help="redraw the figure from a flow_column_study.json, run nothing")
     ap.add_argument("--cases", nargs="*", default=[name for name, _ in CASES], help="among: " + ", ".join(
         name for name, _ in CASES))
@@ -126,7 +128,7 @@ def main(argv=None):
     results = []
     for name in args.configs:
         for case, k in [(n, k) for n, k in CASES if n in args.cases]:
-            r = run_case(REPO / "configs" / name, k, args.reconsolidation)
+            r = run_case(REPO / "configs" / name, k, args.reconsolidation, extra=args.set)
             r["case"] = case
             results.append(r)
             print(f"{name} {case}: zones p' <= 5 % p'0: {r['zones_p_below_5pct']}, p' < 1 kPa: "

@@ -7,10 +7,12 @@ stress, overlay stresses, pore pressures) for a linear elastic skeleton; its Jac
 differences, one column per state entry) has spectral radius <= 1 when the scheme is stable. The
 explicit split's growing mode is fitted to the modal map of docs/flow.md (its A = alpha^2 M dt^2 / m).
 
-    PYTHONPATH=. OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/flow_coupled_stability.py   (about 1 min)
+    PYTHONPATH=. OMP_NUM_THREADS=1 .venv/bin/python -m studies.flow_coupled_stability   (about 1 min)
+    ... --smoke      # the k 1e-2 m/s, G 5 MPa case alone (the CI's smoke test)
 """
 from __future__ import annotations
 
+import argparse
 import tomllib
 from pathlib import Path
 
@@ -19,7 +21,7 @@ import numpy as np
 from fvm.app import config
 from fvm.site.column import build_model
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 CASES = [(1e-3, 5e6, "pressure"), (2e-3, 5e6, "pressure"), (2.2e-3, 5e6, "pressure"), (2.4e-3, 5e6, "pressure"),
          (2.55e-3, 5e6, "pressure"), (2.8e-3, 5e6, "pressure"),
          (3e-3, 5e6, "pressure"), (1e-2, 5e6, "pressure"), (1e-1, 5e6, "pressure"), (1e-2, 5e6, "tied"),
@@ -80,9 +82,12 @@ def modal_A(eigenvalue, f, b_over_a):
     return float(grid[np.argmin(np.abs(P))])
 
 
-def main():
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--smoke", action="store_true", help="one case (the CI's smoke test)")
+    a = ap.parse_args(argv)
     print("k (m/s) | G (MPa) | lateral | dt (s) | dt / diffusion limit | spectral radius: explicit split | implicit step")
-    for k, shear, lateral in CASES:
+    for k, shear, lateral in [(1e-2, 5e6, "pressure")] if a.smoke else CASES:
         radius = {}
         for scheme in ("explicit", "implicit"):
             model = soft_column(k, shear, lateral, scheme)

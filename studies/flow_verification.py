@@ -9,7 +9,7 @@
 - docs/figures/flow_mandel.png: Mandel's problem (quarter strip, 20 x 5 zones), pore-pressure
   profiles and the core's pressure against T against the analytic solution, errors printed.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/flow_verification.py [--out docs/figures] [--only mandel]
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.flow_verification [--out docs/figures] [--only mandel] [--smoke]
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ from fvm.lab.consolidation import consolidate
 from fvm.lab.mandel import mandel
 from peers import opensees_up as up
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 TARGETS = np.array([0.05, 0.2, 0.5, 1.0])
 
 
@@ -33,23 +33,23 @@ def terzaghi(tv, terms=400):
     return 1 - np.sum(2 / m ** 2 * np.exp(-np.outer(np.atleast_1d(tv), m ** 2)), axis=1)
 
 
-def terzaghi_figure(out: Path, plt):
+def terzaghi_figure(out: Path, plt, zones=(10, 40), until=1.2, targets=TARGETS):
     fig, ax = plt.subplots(figsize=(7, 4.5))
     tv = np.logspace(-3, 0.3, 300)
     ax.semilogx(tv, terzaghi(tv), "k-", lw=2, label="Terzaghi series")
-    for n, style in ((10, "C0--"), (40, "C1-.")):
-        run = consolidate(n, until=1.2)
+    for n, style in zip(zones, ("C0--", "C1-.")):
+        run = consolidate(n, until=until)
         ax.semilogx(run["time_factor"][1:], run["u_pressure"][1:], style, label=f"host, {n} zones (pore pressure)")
         for key in ("u_pressure", "u_settlement"):
-            u = np.interp(TARGETS, run["time_factor"], run[key])
-            err = 100 * (u / terzaghi(TARGETS) - 1)
-            print(f"host {n} zones, {key}: " + ", ".join(f"T_v {t:g}: {e:+.2f} %" for t, e in zip(TARGETS, err))
+            u = np.interp(targets, run["time_factor"], run[key])
+            err = 100 * (u / terzaghi(targets) - 1)
+            print(f"host {n} zones, {key}: " + ", ".join(f"T_v {t:g}: {e:+.2f} %" for t, e in zip(targets, err))
                   + f"  ({run['steps']} steps, dt / diffusion limit {run['ratio']:.3g})")
     c = up.UpColumn(n_zones=20, permeability=1e-4)
-    u = up.consolidation(c, 100e3, TARGETS)
+    u = up.consolidation(c, 100e3, targets)
     print("OpenSees quadUP 20 elements (settlement): " + ", ".join(
-        f"T_v {t:g}: {e:+.2f} %" for t, e in zip(TARGETS, 100 * (u / terzaghi(TARGETS) - 1))))
-    ax.semilogx(TARGETS, u, "s", mfc="none", color="C2", label="OpenSees quadUP, 20 elements")
+        f"T_v {t:g}: {e:+.2f} %" for t, e in zip(targets, 100 * (u / terzaghi(targets) - 1))))
+    ax.semilogx(targets, u, "s", mfc="none", color="C2", label="OpenSees quadUP, 20 elements")
     ax.set_xlabel("time factor T_v = c_v t / H^2")
     ax.set_ylabel("degree of consolidation U")
     ax.set_xlim(1e-3, 2)
@@ -121,10 +121,15 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(REPO / "docs" / "figures"))
     ap.add_argument("--only", choices=("terzaghi", "peer", "mandel"), help="one figure only")
+    ap.add_argument("--smoke", action="store_true", help="the Terzaghi figure alone, 10 zones to T_v 0.25 (the CI's "
+                                                         "smoke test)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     plt = pyplot()
+    if args.smoke:
+        print(terzaghi_figure(out, plt, zones=(10,), until=0.25, targets=TARGETS[:2]))
+        return
     figures = dict(terzaghi=terzaghi_figure, peer=peer_figure, mandel=mandel_figure)
     for name, figure in figures.items():
         if args.only in (None, name):

@@ -2,9 +2,9 @@
 (isochoric) cyclic triaxial at p'0 = 100 kPa, for Dr 0.4 / 0.6 / 0.8, with the CSR for 15 cycles
 (log-linear interpolation in N between the two runs that bracket 15) marked.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/liquefaction_curve.py [--out runs/liquefaction_curve]
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.liquefaction_curve [--out runs/liquefaction_curve]
         [--figure docs/figures/liquefaction_curve.png] [--old runs/liquefaction_curve_old/summary.json]
-        [--replot]
+        [--replot] [--csr 0.6 0.5 ...]
 
 Each density is scanned from the highest CSR of the grid down, until two CSRs in a row do not reach
 DA 5 % within --max-cycles. Driver settings as the cyclic acceptance (dq = 0.002 p'0, strain step
@@ -89,6 +89,7 @@ def main(argv=None):
     ap.add_argument("--dr", type=float, nargs="+", default=[0.4, 0.6, 0.8])
     ap.add_argument("--p0", type=float, default=100e3, help="Pa")
     ap.add_argument("--max-cycles", type=float, default=100.0)
+    ap.add_argument("--csr", type=float, nargs="+", default=list(GRID), help="the CSR grid (default: %(default)s)")
     ap.add_argument("--out", default="runs/liquefaction_curve")
     ap.add_argument("--figure", default=None, help="PNG path (default: <out>/liquefaction_curve.png)")
     ap.add_argument("--old", default=None, help="summary.json of an earlier run, drawn dashed")
@@ -99,7 +100,7 @@ def main(argv=None):
     if a.replot:
         summary = json.loads((out / "summary.json").read_text())
     else:
-        summary = {f"{dr:g}": scan(dr, a.p0, a.max_cycles) for dr in a.dr}
+        summary = {f"{dr:g}": scan(dr, a.p0, a.max_cycles, a.csr) for dr in a.dr}
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
     for dr, res in summary.items():
         print(f"Dr {dr}: CSR for 15 cycles to DA 5 % = {res['CSR_15']}")

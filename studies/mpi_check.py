@@ -1,7 +1,7 @@
 """Run the test scenario on the MPI backend; rank 0 writes the stresses to an .npz file.
 
-    mpiexec -n 1 python scripts/studies/mpi_check.py out.npz : -n 2 python -m rev_yade.workers mpi
-    mpiexec -n 3 python scripts/studies/mpi_check.py out.npz       # the same, ranks > 0 serve here
+    mpiexec -n 1 python -m studies.mpi_check out.npz : -n 2 python -m rev_yade.workers mpi
+    mpiexec -n 3 python -m studies.mpi_check out.npz       # the same, ranks > 0 serve here
 
 (as root, add --allow-run-as-root --oversubscribe).
 """

@@ -1,8 +1,8 @@
 """Issue-3/13 acceptance runs of P2PSand through fvm.lab.element_test: curves (HDF5) and figures (PNG).
-The cyclic cases are those of scripts/studies/cyclic_acceptance.py (to DA 18.5 % or 120 cycles, p'/p'0 at
+The cyclic cases are those of studies/cyclic_acceptance.py (to DA 18.5 % or 120 cycles, p'/p'0 at
 the end of the first 10 cycles, N at p' < 5 % p'0, DA 1/2/5/9 %, SA 9 %).
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/p2psand_acceptance.py [--out runs] [--skip-cyclic]
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.p2psand_acceptance [--out runs] [--skip-cyclic] [--smoke]
 
 Writes runs/element/p2psand/*.h5, runs/figures/p2psand/*.png and prints a JSON summary
 (runs/figures/p2psand/summary.json).
@@ -17,10 +17,10 @@ import numpy as np
 
 from fvm.material import measures as ms
 from fvm.lab.element_test import ElementTest, run, write_hdf5
-
-from cyclic_acceptance import CASES as CYCLIC, INCREMENTS, spec, summarise   # this folder: on sys.path
 from p2psand import TOYOURA, P2PSand
-from plot_element import plot
+
+from .cyclic_acceptance import CASES as CYCLIC, INCREMENTS, spec, summarise
+from .plot_element import plot
 
 MONOTONIC = {
     "drained_dense_e0.668_400kPa": dict(p0=400e3, Dr=float(ms.relative_density(0.668)), drainage="drained", max_strain=0.4),
@@ -36,6 +36,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default="runs")
     ap.add_argument("--skip-cyclic", action="store_true")
+    ap.add_argument("--smoke", action="store_true", help="monotonic paths to 1 %%, the cyclic cases at dq 0.002 p'0 "
+                                                         "to half a cycle (the CI's smoke test)")
     a = ap.parse_args(argv)
     data = pathlib.Path(a.out) / "element" / "p2psand"
     figs = pathlib.Path(a.out) / "figures" / "p2psand"
@@ -45,7 +47,7 @@ def main(argv=None):
     summary = {"M_comp": M, "c_M_comp": TOYOURA.c * M}
     for name, c in MONOTONIC.items():
         m = P2PSand()
-        r = run(m, ElementTest(p0=c["p0"], drainage=c["drainage"], max_strain=c["max_strain"],
+        r = run(m, ElementTest(p0=c["p0"], drainage=c["drainage"], max_strain=0.01 if a.smoke else c["max_strain"],
                                direction=c.get("direction", 1), strain_increment=1e-4,
                                zone_data=dict(relative_density=c["Dr"])))
         eta = np.abs(r.q) / r.p
@@ -63,8 +65,8 @@ def main(argv=None):
          figs / "undrained_and_extension.png", "P2PSand Toyoura, undrained compression / drained extension")
     if not a.skip_cyclic:
         for name, (Dr, csr) in CYCLIC.items():
-            for inc in INCREMENTS:
-                r = run(P2PSand(), spec(Dr, csr, inc))
+            for inc in INCREMENTS[:1] if a.smoke else INCREMENTS:
+                r = run(P2PSand(), spec(Dr, csr, inc, **({"max_cycles": 0.5} if a.smoke else {})))
                 key = f"{name}_dq{inc:g}"
                 summary[key] = summarise(r)
                 print(key, json.dumps(summary[key]), flush=True)

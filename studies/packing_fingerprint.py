@@ -1,7 +1,7 @@
 """Prepare the reference packing of rev_yade.fingerprint afresh and print its fingerprint; with
 --write, make it the reference (data/reference/packing_fingerprint.json) after a CACHE_VERSION bump.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/packing_fingerprint.py [--write]
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.packing_fingerprint [--write]
 """
 import json
 import sys

@@ -1,7 +1,7 @@
 """Plot element-test curves (q-eps_a, eps_v-eps_a or, cyclic, eps_a-N, q-p') from CSV/HDF5 files of
 fvm.element_test.
 
-    .venv/bin/python scripts/studies/plot_element.py runs/element/a.h5 [b.csv ...] --out fig.png [--title T]
+    .venv/bin/python -m studies.plot_element runs/element/a.h5 [b.csv ...] --out fig.png [--title T]
         [--old runs_old/element/a.h5 ...] [--max-strain 0.05]
 
 Several files are overlaid (one legend entry per file: engine and file name); ``--old`` files (same
@@ -12,18 +12,15 @@ from __future__ import annotations
 import argparse
 import pathlib
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from fvm.lab.element_test import read_columns  # noqa: E402
+from fvm.io.plots import pyplot
+from fvm.lab.element_test import read_columns
 
 
 def plot(paths, out, title="", old=(), max_strain=None):
     """Overlay the element tests in ``paths``; ``old`` (same order, optional) are drawn dashed in the
     colour of their counterpart, e.g. the same tests from an earlier version of an engine.
     max_strain: draw only |eps_a| <= max_strain (-), e.g. the start of a test."""
+    plt = pyplot()
     fig, ax = plt.subplots(1, 3, figsize=(13, 4))
     runs = [(path, f"C{i}", "-", "") for i, path in enumerate(paths)]
     runs += [(path, f"C{i}", "--", "old ") for i, path in enumerate(old)]

@@ -5,7 +5,8 @@ For each run: peak acceleration per depth, peak excess pore-pressure ratio r_u p
 ending at p' < 5 % of the initial, top-zone peak strains. Writes <out>/records.json, a profile
 figure <out>/records.png and a Markdown table on stdout.
 
-    .venv/bin/python scripts/studies/record_comparison.py configs/column_p2psand_dr60.toml --out runs/records_dr60
+    .venv/bin/python -m studies.record_comparison configs/column_p2psand_dr60.toml --out runs/records_dr60
+        [--set KEY=VALUE ...] [--no-figures]
 """
 from __future__ import annotations
 
@@ -47,6 +48,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("config")
     ap.add_argument("--out", required=True)
+    ap.add_argument("--set", nargs="*", default=[], help="config overrides for both runs (KEY=VALUE)")
+    ap.add_argument("--no-figures", action="store_true", help="the runs' own figures/ not drawn (`python -m fvm plot "
+                                                              "DIR` draws them later)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -58,7 +62,8 @@ def main(argv=None):
     for label, record in RECORDS.items():
         cfg = out / f"{Path(record).stem}.toml"
         cfg.write_text(text.replace(paper, record))
-        figures[label] = figures_of(run(cfg, out / Path(record).stem))
+        figures[label] = figures_of(run(cfg, out / Path(record).stem, overrides=args.set,
+                                         figures=not args.no_figures))
     (out / "records.json").write_text(json.dumps(figures, indent=1))
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9, 5), sharey=True)

@@ -7,7 +7,8 @@ with exactly one, at ``--at`` seconds; and reports how far the two drift apart: 
 acceleration (NRMSE, largest difference over the peak), p' per zone (largest difference over the
 initial p'), final p'. Writes <out>/reload_sensitivity.json.
 
-    .venv/bin/python scripts/studies/reload_sensitivity.py configs/column_default_dem.toml --at 0.2 --out runs/reload
+    .venv/bin/python -m studies.reload_sensitivity configs/column_default_dem.toml --at 0.2 --out runs/reload
+        [--set KEY=VALUE ...] [--no-figures]
 """
 from __future__ import annotations
 
@@ -38,6 +39,9 @@ def main(argv=None):
     ap.add_argument("config")
     ap.add_argument("--at", type=float, default=0.2, help="time of the one reload (s)")
     ap.add_argument("--out", required=True)
+    ap.add_argument("--set", nargs="*", default=[], help="config overrides for both runs (KEY=VALUE)")
+    ap.add_argument("--no-figures", action="store_true", help="the runs' own figures/ not drawn (`python -m fvm plot "
+                                                              "DIR` draws them later)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -48,8 +52,9 @@ def main(argv=None):
         cfgs[name] = config_dir / f".{name}_{Path(args.config).name}"
         cfgs[name].write_text(text.replace("[run]", f"[run]\n{line}", 1))
     try:
-        a = results.read(run(cfgs["no_reload"], out / "no_reload") / "results.h5")
-        b = results.read(run(cfgs["one_reload"], out / "one_reload") / "results.h5")
+        kw = dict(overrides=args.set, figures=not args.no_figures)
+        a = results.read(run(cfgs["no_reload"], out / "no_reload", **kw) / "results.h5")
+        b = results.read(run(cfgs["one_reload"], out / "one_reload", **kw) / "results.h5")
     finally:
         for cfg in cfgs.values():
             cfg.unlink()

@@ -7,7 +7,7 @@ its minimum, at |eps_a| 1 % and 5 %, the stress ratio q/p' at phase transformati
 if p' rises after it), and the response: 'dilative' (p' never below 0.9 p'0 and above p'0 at 5 %),
 'flow' (p' below 0.1 p'0 at some point), else 'contractive-dilative'.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_column_states.py --n 300 1000 --seeds 1 2 3 \
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.rev_column_states --n 300 1000 --seeds 1 2 3 \
         [--zones 1 5 10] [--scale 100] [--model 1] [--recipe k0 isotropic] [--boundary periodic] \
         [--e0 0.76] [--jobs 2] [--out runs/column_states]
     ... --report          # the markdown table of what runs/column_states holds
@@ -25,7 +25,7 @@ import numpy as np
 
 from fvm.lab import element_test as et
 
-import rows as rowfile  # scripts/studies/rows.py (the script's folder is on sys.path)
+from . import rows as rowfile
 
 GAMMA_BUOYANT = (1950.0 - 1000.0) * 9.81      # N/m3: the default column's effective unit weight
 ZONE_DEPTH = {z: 10.5 - z for z in range(1, 11)}   # zone 1 at the base (centre 9.5 m deep)
@@ -53,7 +53,7 @@ def _ratio(v, p0):
     return None if v is None else v / p0
 
 
-def job(n, model, scale, recipe, boundary, seed, zone, e0, inertial, damping, preshear=0):
+def job(n, model, scale, recipe, boundary, seed, zone, e0, inertial, damping, preshear=0, max_strain=0.05):
     from rev_yade import Pool
     from rev_yade.config import RevConfig
     from rev_yade.packing import load_or_prepare
@@ -72,11 +72,13 @@ def job(n, model, scale, recipe, boundary, seed, zone, e0, inertial, damping, pr
     rate = inertial * math.sqrt(p0 / cfg.density) / cfg.d50
     increment = 2.5e-5
     for name, sign in DIRECTIONS.items():
-        spec = et.ElementTest(kind="triaxial", drainage="isochoric", p0=p0, K0=0.5, direction=sign, max_strain=0.05,
+        spec = et.ElementTest(kind="triaxial", drainage="isochoric", p0=p0, K0=0.5, direction=sign, max_strain=max_strain,
                               strain_increment=increment, dt=increment / rate, zone_data={"void_ratio": e0})
         with Pool(cfg, backend="inline", n_workers=1) as pool:
             r = et.run(pool, spec, engine="rev_yade")
         row[name] = summarise(r, p0)
+    if max_strain != 0.05:
+        row["max_strain"] = max_strain
     row["wall_s"] = time.time() - t0
     return row
 
@@ -134,6 +136,8 @@ def main(argv=None):
     ap.add_argument("--inertial-number", type=float, default=1e-3)
     ap.add_argument("--damping", type=float, default=0.6)
     ap.add_argument("--preshear", type=int, nargs="+", default=[0], help="RevConfig.preshear cycles")
+    ap.add_argument("--max-strain", type=float, default=0.05, help="|eps_a| to stop at (a smaller one: a quick "
+                                                                   "look; its rows are not those of 5 %%)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", default="runs/column_states")
     ap.add_argument("--report", action="store_true")
@@ -147,9 +151,10 @@ def main(argv=None):
     if a.refabric:
         path.write_text("".join(json.dumps(dict(r, fabric=packing_fabric(r))) + "\n" for r in rows))
         return
-    done = {key(r) for r in rows}
+    done = {key(r) for r in rows if r.get("max_strain", 0.05) == a.max_strain}
     todo = [c for c in itertools.product(a.n, [a.model], a.scale, a.recipe, a.boundary, a.seeds, a.zones, a.e0,
                                          [a.inertial_number], [a.damping], a.preshear) if c not in done]
+    todo = [(*c, a.max_strain) for c in todo]
     print(f"{len(todo)} jobs ({len(done)} done)", flush=True)
     rowfile.run(path, job, todo, a.jobs, lambda row: (
         f"N {row['n']} x{row['scale']:g} {row['recipe']} {row['boundary']} seed {row['seed']} zone {row['zone']} "

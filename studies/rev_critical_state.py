@@ -6,7 +6,7 @@ Toyoura's critical state line, for comparison: e_cs = 0.934 - 0.019 (p'/p_a)^0.7
 Geotech. Geoenviron. Eng. 124(12), fitted to Verdugo & Ishihara 1996; the constants of
 Dafalias & Manzari 2004, Table 1, and of this project's TOYOURA_DM04), M_c 1.25.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_critical_state.py --n 300 --p 30 100 400 \
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.rev_critical_state --n 300 --p 30 100 400 \
         --e0 0.65 0.80 [--seeds 1] [--scale 100] [--jobs 2] [--out runs/critical_state]
     ... --report
 """
@@ -22,7 +22,7 @@ import numpy as np
 
 from fvm.lab import element_test as et
 
-import rows as rowfile  # scripts/studies/rows.py (the script's folder is on sys.path)
+from . import rows as rowfile
 
 CS_FROM, CS_TO = 0.25, 0.40      # eps_a window of the critical state
 
@@ -32,7 +32,7 @@ def toyoura_e_cs(p: float) -> float:
     return 0.934 - 0.019 * (p / 101.325e3) ** 0.7
 
 
-def job(n, scale, seed, p0, e0, max_strain, increment, inertial, recipe):
+def job(n, scale, seed, p0, e0, max_strain, increment, inertial, recipe, window=(CS_FROM, CS_TO)):
     from rev_yade import Pool
     from rev_yade.config import RevConfig
     t0 = time.time()
@@ -46,7 +46,7 @@ def job(n, scale, seed, p0, e0, max_strain, increment, inertial, recipe):
         porosity_end = float(pool.measures()["porosity"][0])
     e_start = ident["e"]
     e = (1 + e_start) * np.exp(-np.asarray(r.eps_v)) - 1      # eps_v: sum of rate increments (logarithmic)
-    cs = (r.eps_a >= CS_FROM) & (r.eps_a <= CS_TO)
+    cs = (r.eps_a >= window[0]) & (r.eps_a <= window[1])
     dil = float(np.polyfit(r.eps_a[cs], r.eps_v[cs], 1)[0])
     return dict(n=n, scale=scale, seed=seed, p0=p0, e0=e0, recipe=recipe, inertial_number=inertial, packing=ident,
                 e_cs=float(e[cs].mean()), p_cs=float(np.mean(r.p[cs])), q_cs=float(np.mean(r.q[cs])),
@@ -80,6 +80,8 @@ def main(argv=None):
     ap.add_argument("--increment", type=float, default=4e-4)
     ap.add_argument("--inertial-number", type=float, default=3e-3)
     ap.add_argument("--recipe", default="isotropic", choices=("isotropic", "k0"))
+    ap.add_argument("--cs-window", type=float, nargs=2, default=[CS_FROM, CS_TO], metavar=("FROM", "TO"),
+                    help="the eps_a window of the critical state (default: %(default)s)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", default="runs/critical_state")
     ap.add_argument("--report", action="store_true")
@@ -90,7 +92,7 @@ def main(argv=None):
         print(report(rows))
         return
     done = {(r["n"], r["scale"], r["seed"], r["p0"], r["e0"]) for r in rows}
-    todo = [(n, a.scale, s, p * 1e3, e0, a.max_strain, a.increment, a.inertial_number, a.recipe)
+    todo = [(n, a.scale, s, p * 1e3, e0, a.max_strain, a.increment, a.inertial_number, a.recipe, tuple(a.cs_window))
             for n, p, e0, s in itertools.product(a.n, a.p, a.e0, a.seeds) if (n, a.scale, s, p * 1e3, e0) not in done]
     print(f"{len(todo)} jobs", flush=True)
     rowfile.run(path, job, todo, a.jobs, lambda row: (

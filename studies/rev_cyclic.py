@@ -1,16 +1,16 @@
 """Undrained cyclic triaxial tests on a YADE REV: the two cases of P2PSand's acceptance (issue 3),
 p'0 = 60 kPa isotropic, isochoric, q = +- 2 CSR p'0, stopped at double-amplitude eps_a 9 %.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_cyclic.py [--n 300 --model 1 --scale 10]
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.rev_cyclic [--n 300 --model 1 --scale 10]
         [--case cyclic_Dr0.66_CSR0.147] [--out runs/rev_cyclic]
     ... --n 7000 --model 2          # the paper's REV (hours per case on one core)
     ... --boundary walls --e-shift 0.07   # walls, the core at e0; the lag servo is on for walls
                                           # (--lag-servo auto; on / off to force it)
 
 Relative density -> e0 with the paper's Toyoura limits e_min 0.6, e_max 1.0 (`--e-min/--e-max`;
-the paper's REVs "always show the same initial void ratio as the reference lab experiments"). The macro step is sized so that the largest strain step the
-servo may ask for (strain_cap) runs at inertial number --inertial-number at p'0. Writes per case
-<out>/<case>.h5 (fvm.element_test columns), the same test on P2PSand at the same Dr
+the paper's REVs "always show the same initial void ratio as the reference lab experiments"). The macro step
+is sized so that the largest strain step the servo may ask for (strain_cap) runs at inertial number
+--inertial-number at p'0. Writes per case <out>/<case>.h5 (fvm.element_test columns), the same test on P2PSand at the same Dr
 (<out>/<case>_p2psand.h5), both in <out>/<case>.png, and <out>/summary.json (events: cycles to
 p' < 5 % p'0 and to DA 1/2/5/9 %, for both engines), after every case.
 """
@@ -21,16 +21,17 @@ import dataclasses
 import json
 import math
 import pathlib
-import sys
 import time
 
 from fvm.app.progress import Progress
 from fvm.material import measures as ms
 from fvm.lab.element_test import ElementTest, run, write_hdf5
 from p2psand import P2PSand
-from cyclic_acceptance import CASES as CYCLIC   # name -> (Dr, CSR); this folder is on sys.path
 from rev_yade import Pool
 from rev_yade.config import RevConfig
+
+from .cyclic_acceptance import CASES as CYCLIC   # name -> (Dr, CSR)
+from .plot_element import plot
 
 P0 = 60e3
 
@@ -62,9 +63,6 @@ def main(argv=None):
                          "auto: on for walls, whose stress lags its strain, off for periodic REVs")
     ap.add_argument("--out", default="runs/rev_cyclic")
     a = ap.parse_args(argv)
-    sys.path.insert(0, str(pathlib.Path(__file__).parent))
-    from plot_element import plot
-
     cfg = RevConfig(n_particles=a.n, model=a.model, scale=a.scale, seed=a.seed, damping=a.damping,
                     boundary=a.boundary, compaction_rolling=a.compaction_rolling)
     rate = a.inertial_number * math.sqrt(P0 / cfg.density) / cfg.d50   # 1/s at strain_cap per step

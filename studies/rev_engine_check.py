@@ -2,12 +2,12 @@
 `rev_cyclic.py` (Dr 0.59, CSR 0.163, 300 spheres, model 1 x 10) run by this tree and by TREE (a
 ``git archive`` of another commit), each in its own process from its own directory.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_engine_check.py --ref TREE --cycles 3 --out runs/engine_check
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.rev_engine_check --ref TREE --cycles 3 --out runs/engine_check
     ... --ref TREE --cycles 6 --seeds 1 2 3          # for a change that is not exact
 
 Per seed: whether every dataset of the two .h5 files is equal bit for bit, and the largest
 |p' difference| / p'0 and |q difference| / (2 CSR p'0) over the common steps (the time-step
-study's measure, scripts/studies/rev_time_step.py: 1 % of p'0 over 6 cycles). Writes
+study's measure, scripts/probes/rev_time_step.py: 1 % of p'0 over 6 cycles). Writes
 <out>/check.json.
 """
 from __future__ import annotations
@@ -22,15 +22,22 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 CASE, CSR, P0 = "cyclic_Dr0.59_CSR0.163", 0.163, 60e3
 
 
+def rev_cyclic(tree: Path) -> list[str]:
+    """The command of ``tree``'s cyclic study: the package's module, or the script of a tree from before
+    the package (scripts/studies/rev_cyclic.py)."""
+    if (tree / "studies" / "rev_cyclic.py").is_file():
+        return [sys.executable, "-m", "studies.rev_cyclic"]
+    return [sys.executable, str(tree / "scripts/studies/rev_cyclic.py")]
+
+
 def run(tree: Path, out: Path, seed: int, cycles: float, env: dict) -> Path:
-    """rev_cyclic.py of ``tree`` for one seed, in environment ``env`` -> its .h5."""
+    """rev_cyclic of ``tree`` for one seed, in environment ``env`` -> its .h5."""
     env = dict(env, OMP_NUM_THREADS="1", PYTHONPATH=str(tree))
-    cmd = [sys.executable, str(tree / "scripts/studies/rev_cyclic.py"), "--case", CASE, "--seed", str(seed),
-           "--max-cycles", str(cycles), "--out", str(out.resolve())]
+    cmd = rev_cyclic(tree) + ["--case", CASE, "--seed", str(seed), "--max-cycles", str(cycles), "--out", str(out.resolve())]
     subprocess.run(cmd, check=True, cwd=tree, env=env, stdout=subprocess.DEVNULL)
     return out / f"{CASE}.h5"
 

@@ -1,5 +1,6 @@
 """Who may import whom (docs/architecture.md): fvm's layers in order, no import cycle between
-project modules, the engines only through fvm.material, no private names across modules."""
+project modules, the engines only through fvm.material, no private names across modules, the
+studies above everything (nothing imports them) and a package of their own (no sys.path)."""
 import ast
 from pathlib import Path
 
@@ -7,7 +8,7 @@ import pytest
 
 from conftest import REPO
 
-PACKAGES = ("fvm", "p2psand", "rev_yade", "peers")
+PACKAGES = ("fvm", "p2psand", "rev_yade", "peers", "studies")
 FVM_LAYERS = ("material", "core", "site", "lab", "io", "app")   # each may import the ones before it
 
 
@@ -73,7 +74,7 @@ def layer(module: str) -> int:
 def test_fvm_layers_import_only_the_layers_below(module):
     for target, _ in imports(module):
         top = target.split(".")[0]
-        assert top not in ("p2psand", "rev_yade", "peers", "yade"), f"{module} imports {target}"
+        assert top not in ("p2psand", "rev_yade", "peers", "studies", "yade"), f"{module} imports {target}"
         if top == "fvm" and target != "fvm":
             assert layer(target) <= layer(module), f"{module} imports {target}, a layer above it"
 
@@ -90,3 +91,21 @@ def test_no_private_names_imported_across_modules():
     bad = [(m, t, n) for m in MODULES for t, names in imports(m) for n in names
            if n.startswith("_") and not n.startswith("__")]
     assert not bad, bad
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if not m.startswith("studies")))
+def test_nothing_imports_the_studies(module):
+    for target, _ in imports(module):
+        assert target.split(".")[0] != "studies", f"{module} imports {target}"
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("studies")))
+def test_the_studies_are_a_package(module):
+    """No sys.path edits, and a study imports another as ``studies.X`` (or ``.X``), not as a script's neighbour."""
+    tree = ast.parse(MODULES[module].read_text())
+    edits = [n.lineno for n in ast.walk(tree) if isinstance(n, ast.Attribute) and n.attr == "path"
+             and isinstance(n.value, ast.Name) and n.value.id == "sys"]
+    assert not edits, f"{module} touches sys.path (lines {edits})"
+    studies = {m.split(".")[1] for m in MODULES if m.count(".") == 1 and m.startswith("studies.")}
+    for target, _ in imports(module):
+        assert target.split(".")[0] not in studies, f"{module} imports {target} as a top-level module"

@@ -234,7 +234,7 @@ def test_dm04_mode_critical_state():
 
 
 CYCLIC = [(0.66, 0.147), (0.59, 0.163)]
-# Largest strain step of the stress-controlled driver (as scripts/studies/p2psand_acceptance.py): after liquefaction the
+# Largest strain step of the stress-controlled driver (as studies/p2psand_acceptance.py): after liquefaction the
 # stiffness changes by orders of magnitude within a step, and with the default 2e-3 the secant servo
 # over-corrects (0.011 p'0 at p' ~ 1 % p'0). Capped, q lags its target in the soft phase (servo_error
 # ~0.18 p'0 is that lag, harmless for a rate-independent model) and never passes +-q_amp.
@@ -243,7 +243,7 @@ STRAIN_CAP = 5e-5
 
 @functools.lru_cache(maxsize=None)
 def _cyclic(Dr, csr, inc):
-    """Undrained cyclic triaxial at p'0 60 kPa to DA 9 % (or 120 cycles), as scripts/studies/p2psand_acceptance.py."""
+    """Undrained cyclic triaxial at p'0 60 kPa to DA 9 % (or 120 cycles), as studies/p2psand_acceptance.py."""
     return run(P2PSand(), ElementTest(kind="cyclic_triaxial", drainage="isochoric", p0=60e3, csr=csr,
                                       target_da=0.09, max_cycles=120, strain_cap=STRAIN_CAP,
                                       stress_increment=inc, zone_data=dict(relative_density=Dr)))

@@ -41,7 +41,7 @@ def test_two_local_workers_bit_identical_to_one_process(inline_run):
 @pytest.mark.mpi
 def test_mpi_backend_equals_local_pool(inline_run, tmp_path):
     out = tmp_path / "mpi.npz"
-    cmd = ["mpiexec", "--allow-run-as-root", "--oversubscribe", "-n", "1", sys.executable, "scripts/studies/mpi_check.py",
+    cmd = ["mpiexec", "--allow-run-as-root", "--oversubscribe", "-n", "1", sys.executable, "-m", "studies.mpi_check",
            str(out), ":", "-n", "2", sys.executable, "-m", "rev_yade.workers", "mpi"]   # ranks > 0: the workers' entry
     env = dict(os.environ, OMP_NUM_THREADS="1")
     subprocess.run(cmd, check=True, timeout=300, env=env, cwd=ROOT, capture_output=True)

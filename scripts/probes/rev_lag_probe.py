@@ -1,7 +1,7 @@
 """How a REV's stress answers one macro step of deviatoric strain, and how much of it relaxes in
 the next step at zero strain rate (issue 14: the wall REV's lag that made the cyclic servo ring).
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_lag_probe.py --boundary walls [--n 300]
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_lag_probe.py --boundary walls [--n 300]
 
 REV at p' 60 kPa isotropic, e0 0.764 (Dr 0.59), model 1 x 10, the cyclic tests' macro step
 (strain cap 5e-5 at inertial number 1e-3). Per strain step x (isochoric, eps = x diag(1/2, 1/2, -1)):

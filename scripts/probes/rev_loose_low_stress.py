@@ -1,7 +1,7 @@
 """Loose packings at low stress (issue 14): prepare one REV at e0 and a K0 goal stress, and print
 what the preparation did (trials, settling, the compaction stress) and its outcome.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_loose_low_stress.py --e0 0.85 --sigma-v 4660
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_loose_low_stress.py --e0 0.85 --sigma-v 4660
         [--k0 0.5] [--rolling scaled|zero|full] [--compact-at-goal] [--steps 200000] [--cache DIR]
 
 Without --compact-at-goal: `rev_yade.packing.prepare` as it is (compaction at max(p, 30 kPa), and at

@@ -8,7 +8,7 @@ hold it 0.5 s with its total stresses constant and undrained (Biot 2 GPa, the co
 tests/test_rev_fidelity.py's held_at_rest). Records e reached (or the preparation's refusal and its
 reason) and the largest |p'/p'0 - 1| at rest.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_loose_states.py --e0 0.90 --zones 1 5 10 \
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_loose_states.py --e0 0.90 --zones 1 5 10 \
         --rolling full 1.0 2.0 [--seeds 1] [--out runs/loose_states]
 """
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 
 from fvm.lab import element_test as et
 
-import rows as rowfile  # scripts/studies/rows.py (the script's folder is on sys.path)
+from studies import rows as rowfile
 
 GAMMA_BUOYANT = (1950.0 - 1000.0) * 9.81
 

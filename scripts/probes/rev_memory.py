@@ -1,6 +1,6 @@
 """Resident memory of one REV worker: YADE loaded, then one cached packing loaded and stepped.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_memory.py KEY [KEY ...] [--steps 200]
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_memory.py KEY [KEY ...] [--steps 200]
 
 KEY: a packing of the cache ($GEOMS_CACHE or ~/.cache/geomultiscale/packings; <KEY>.scene and
 <KEY>.json). Each packing is measured in a fresh process (as a worker holds it): VmRSS after

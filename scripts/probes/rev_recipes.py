@@ -4,9 +4,9 @@ setting during compaction leaves, at the cyclic tests' state (Dr 0.59, e0 0.764 
 excluded), rattler fraction, mobilised friction mean |F_s| / (mu F_n), and the tuned compaction
 friction mu_c. The same packings (same cache keys) serve the cyclic jobs:
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_recipes.py --n 300 --seeds 1 2 3
-    .venv/bin/python scripts/studies/rev_size_study.py --n 300 --kinds cyc59 --compaction-rolling zero
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_recipes.py --n 1000 3000 --rolling scaled
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_recipes.py --n 300 --seeds 1 2 3
+    .venv/bin/python scripts/probes/rev_size_study.py --n 300 --kinds cyc59 --compaction-rolling zero
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_recipes.py --n 1000 3000 --rolling scaled
 Writes <out>/recipes.json after every packing (a rerun skips what is there).
 """
 from __future__ import annotations

@@ -6,7 +6,7 @@ the zone's recorded strain rate between result rows held for the row's macro ste
 `bench_rev_cost.zone_rates`/`step_along`), recording p' and q per row. Compared with the column's own
 p'(t) for that zone.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_replay_column.py runs/column/rev_yade \
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_replay_column.py runs/column/rev_yade \
         --n 300 1000 --scale 100 --recipe k0 [--zones 0 4 9] [--seeds 1] [--out runs/replay]
     ... --report runs/replay     # table and figure (runs/replay/replay.png)
 """
@@ -22,7 +22,7 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
 from bench_rev_cost import zone_rates  # noqa: E402
-import rows as rowfile  # noqa: E402
+from studies import rows as rowfile  # noqa: E402
 
 from fvm.material import measures as ms  # noqa: E402
 

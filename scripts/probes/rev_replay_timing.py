@@ -5,7 +5,7 @@ The zones of the dem3 estimate check (`runs/est_check/dem3/results.h5`, written 
 strain histories in eight chunks, with YADE's engine timing on. Per chunk: CPU per DEM step,
 coordination, p', collider runs, real / all interactions, and each engine's share.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_replay_timing.py [ZONE ...]   (default 2, the top)
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_replay_timing.py [ZONE ...]   (default 2, the top)
 """
 from __future__ import annotations
 

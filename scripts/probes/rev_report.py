@@ -7,7 +7,7 @@ against 1000), G = d tau / d gamma. From the 400 kPa state,
 drained triaxial compression (sigma_3 held, fvm.element_test) at five strain rates spanning
 I = 1e-3 .. 1e-1: q-eps_a, eps_v-eps_a and the inertial term's share of q.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/rev_report.py --n 7000 --model 2 --out runs/rev_report_7000
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_report.py --n 7000 --model 2 --out runs/rev_report_7000
     (small and quick: --n 300 --model 1 --scale 10)
 
 Writes <out>/rev_report.json after every item (a crash loses nothing done), the stage scenes

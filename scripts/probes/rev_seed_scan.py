@@ -4,7 +4,7 @@ own undrained cyclic triaxial (tests/test_rev_fidelity.py: N 300, model 1 x 10, 
 p'0 60 kPa, I ~ 3e-3, stopped at DA 5 % or --max-cycles). Writes one JSON row per (seed, CSR) with
 the packing's identity (key, e, coordination) and the cycles to p' < 0.5 p'0 and < 0.05 p'0.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_seed_scan.py --seeds 1 2 3 4 5 6 \
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_seed_scan.py --seeds 1 2 3 4 5 6 \
         --csr 0.2 0.25 0.3 [--jobs 2] [--out runs/rev_seed_scan]
 """
 from __future__ import annotations
@@ -21,7 +21,7 @@ from fvm.lab import element_test as et
 
 from fvm.material import measures as ms
 
-import rows as rowfile  # scripts/studies/rows.py (the script's folder is on sys.path)
+from studies import rows as rowfile
 
 P0 = 60e3
 E0 = float(ms.void_ratio(0.59, 0.6, 1.0))

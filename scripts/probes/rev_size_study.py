@@ -5,7 +5,7 @@ Jobs per (N, seed), periodic REVs of size model 1 (Dr -> e0 on e_min 0.6 / e_max
   gmax      small-strain shear modulus at 50 kPa isotropic, Dr 0.59 (e0 0.764), x10 grains;
   qcs       drained triaxial compression at 100 kPa to 40 %, Dr 0.59: q_cs = mean q over 20-40 %;
   cyc66 / cyc59   the two undrained cyclic cases (Dr 0.66 / CSR 0.147, Dr 0.59 / CSR 0.163,
-            p'0 60 kPa), capped at --max-cycles (scripts/rev_cyclic.py), x10 grains;
+            p'0 60 kPa), capped at --max-cycles (studies/rev_cyclic.py), x10 grains;
   rest_z{1,5,10}_{iso,lat}   the K0 state of the default column's zones 1, 5, 10 (sigma'_v 88.5,
             51.3, 4.66 kPa, K0 0.5, Dr 0.60) held 0.5 s at the column's macro step with the column's
             REVs (x100 grains): 'iso' at zero strain rate, 'lat' at constant mean lateral total stress
@@ -13,15 +13,14 @@ Jobs per (N, seed), periodic REVs of size model 1 (Dr -> e0 on e_min 0.6 / e_max
             vertical and mean lateral total stress with that Biot modulus (a zone of the column at
             rest: its weight and its neighbours hold its total stresses).
 
-    OMP_NUM_THREADS=1 nohup .venv/bin/python scripts/rev_size_study.py --n 300 1000 --seeds 1 2 3 \\
+    OMP_NUM_THREADS=1 nohup .venv/bin/python scripts/probes/rev_size_study.py --n 300 1000 --seeds 1 2 3 \\
         --out runs/rev_size --stream 0 --streams 2 > runs/rev_size/stream0.log 2>&1 &
-    .venv/bin/python scripts/rev_size_study.py --out runs/rev_size --report    # the tables
+    .venv/bin/python scripts/probes/rev_size_study.py --out runs/rev_size --report    # the tables
 """
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 import traceback
 from pathlib import Path
@@ -65,8 +64,7 @@ def job_qcs(n, seed, args):
 
 
 def job_cyclic(n, seed, args, case):
-    sys.path.insert(0, str(Path(__file__).parent))
-    import rev_cyclic
+    from studies import rev_cyclic
     out = Path(args.out) / "cyclic" / f"N{n}{tag(args)}_s{seed}"
     rev_cyclic.main(["--n", str(n), "--seed", str(seed), "--case", case, "--max-cycles", str(args.max_cycles),
                      "--model", str(args.model), "--damping", str(args.damping), "--boundary", args.boundary,

@@ -7,7 +7,7 @@ dt_crit and at each --factor x dt_crit from the same packing: stress histories c
 |dq| / q amplitude and |dp'| / p'0 before liquefaction) and the kinetic energy per unit volume.
 Writes <out>/time_step.json.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/rev_time_step.py --factor 1.5 2 2.5 --cycles 6 --out runs/time_step
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_time_step.py --factor 1.5 2 2.5 --cycles 6 --out runs/time_step
 """
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 preparation friction, mu_c = 1), per mean stress and seed, for the ``e_min`` / ``e_max`` keys of a
 rev_yade config (relative density -> void ratio).
 
-    python scripts/rev_void_limits.py [--n 300 --model 1 --scale 100] [--p 30e3 60e3] [--seeds 1 2 3]
+    python scripts/probes/rev_void_limits.py [--n 300 --model 1 --scale 100] [--p 30e3 60e3] [--seeds 1 2 3]
                                       [--out runs/void_limits.json]
 """
 import argparse

@@ -8,7 +8,7 @@ cyclic tests' state), a periodic and a wall-bounded REV at the box e0 of Dr 0.59
 that puts a walls REV's interior (margin 2 d50) at e0, e0 + (e_box - e_interior), prepared and
 measured again.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_walls.py --n 300 1000 --seeds 1 2 3 \\
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_walls.py --n 300 1000 --seeds 1 2 3 \\
         --out runs/rev_walls
 Writes <out>/walls.json after every REV (a rerun skips what is there).
 """

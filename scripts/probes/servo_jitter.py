@@ -2,7 +2,7 @@
 of q over the first 5 cycles, over the amplitude 2 CSR p'0. A clean triangle wave gives ~0 away from
 its reversals; the old one-step secant servo gave 0.12-0.13 on periodic 300-sphere REVs.
 
-    .venv/bin/python scripts/studies/servo_jitter.py RUN.h5 [...] [--csr 0.163 --p0 60e3]
+    .venv/bin/python scripts/probes/servo_jitter.py RUN.h5 [...] [--csr 0.163 --p0 60e3]
 """
 from __future__ import annotations
 

@@ -5,7 +5,7 @@ Ranks above 0 serve through :func:`serve_main`, called by
     mpiexec -n N python -m fvm run CONFIG --out DIR     (every rank; the engine's ``serve_worker``)
     mpiexec -n 1 python -m fvm run CONFIG --out DIR : -n N python -m rev_yade.workers mpi   (MPMD)
 
-or by a script on its ranks above 0 (``scripts/studies/mpi_check.py``). Both sides poll (no
+or by a script on its ranks above 0 (``studies/mpi_check.py``). Both sides poll (no
 busy-wait), so the host can time out, on large messages too (pickles sent as bytes, Isend and
 Irecv polled); a waiting worker backs off to at most ``IDLE_POLL``. A rank cannot be restarted:
 after a failure (``kill``) rank 0 aborts the job as it exits (MPI_Abort), since its workers
