@@ -10,7 +10,7 @@ settling (`settle`: hold and re-servo until the stress stays within stress_tol/2
 keeps flowing at constant volume raises `PackingFlows`). The final void ratio decreases with mu_c,
 which is tuned by secant/bisection until |e - e0| <= e_tol. Why the K0 recipe: isotropically
 compacted 300-sphere REVs at the paper's e0 0.76 held their K0 state at constant volume but
-collapsed in the column at rest, top zone first (docs/rev_yade.md, issue 14).
+collapsed in the column at rest, top zone first (docs/rev_yade_results.md, issue 14).
 """
 from __future__ import annotations
 
@@ -263,7 +263,7 @@ def _prepare(cfg: RevConfig, goal: np.ndarray, e0: float, seed: int, iso: np.nda
                            f"rest: held at constant volume after {rounds} re-servos, its stress still moved "
                            f"{settle_error:.0%} of p' within {settle_steps(cfg)} DEM steps (a contact network too loose "
                            f"to carry this stress ratio flows, as in static liquefaction; e reached "
-                           f"{_void_ratio(rev):.4f}). Denser states hold: see docs/rev_yade.md, 'Loose states'")
+                           f"{_void_ratio(rev):.4f}). Denser states hold: see docs/rev_yade_results.md, 'Loose states'")
     e_settled = _void_ratio(rev)
     if log and abs(e_settled - e0) > cfg.e_tol:   # a fragile packing that collapsed while settling
         log(f"  warning: e {e_settled:.4f} after settling, {e_settled - e0:+.4f} off e0 = {e0} (e_tol {cfg.e_tol})")

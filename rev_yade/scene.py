@@ -124,7 +124,7 @@ class Rev:
         With ``sort`` (default) its interactions come in the order of their ids (``serializeSorted``:
         a scene saved without it is saved once more and reloaded so, and is saved sorted from then
         on). The interaction loop then meets the spheres in the order of their ids. Measured gain
-        and its limits in docs/rev_yade.md, "DEM step cost (issue 24)" (1.22-1.32 x in one paired
+        and its limits in docs/rev_yade_results.md, "DEM step cost (issue 24)" (1.22-1.32 x in one paired
         run at 3000-7000 spheres, 1.0 x at 300; not reproduced by the in-process A/B). Only the order
         in which contact forces are summed changes (round-off; 6 cycles of the undrained cyclic test
         within 0.25 % of p'0). ``sort=False`` keeps the order the bytes hold: the packing

@@ -33,7 +33,7 @@ def test_geostatic_start_and_mass(engine):
 def test_column_at_rest_keeps_its_effective_stress(engine):
     """Saturated, constant lateral total stress, no input motion: 200 macro steps (~0.1 s) after
     equilibrium, every zone keeps p' within 2 % (REVs at the same e0 0.76 but compacted isotropically
-    lost 44 % in the top zone by 0.1 s and collapsed from the top down: docs/rev_yade.md)."""
+    lost 44 % in the top zone by 0.1 s and collapsed from the top down: docs/rev_yade_results.md)."""
     model = equilibrated_column(column_config(engine, *ENGINES[engine]))
     try:
         p0 = -np.trace(model.effective_stress, axis1=1, axis2=2) / 3

@@ -16,11 +16,11 @@ def test_the_preparation_makes_the_recorded_packing_of_its_cache_version():
     ref = json.loads((DATA / REFERENCE).read_text())
     got = prepare_case()
     how = ("bump CACHE_VERSION in rev_yade/config.py and rewrite the reference with "
-           "`studies/packing_fingerprint.py --write`")
+           "`python -m studies.packing_fingerprint --write`")
     assert got["case"] == ref["case"], "the reference case changed: " + how
     assert got["cache_version"] == ref["cache_version"], (
         f"CACHE_VERSION is {CACHE_VERSION}, the reference is of version {ref['cache_version']}: rewrite it with "
-        "`studies/packing_fingerprint.py --write`")
+        "`python -m studies.packing_fingerprint --write`")
     assert got["fingerprint"] == ref["fingerprint"], (
         "the preparation made another packing under the same cache key: if the preparation changed, " + how +
         "; if the code did not change, this machine prepares differently from the ones measured (see "

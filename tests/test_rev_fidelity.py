@@ -23,7 +23,7 @@ def test_rev_at_the_papers_void_ratio_liquefies_under_cyclic_loading():
     cycles (300-sphere REVs on their own void-ratio limits, e0 0.726, cycled elastically: 80 cycles,
     p' -1.5 %, at CSR 0.163). A loading every packing of the measured scatter passes, with margin:
     seeds 1-6 prepared afresh reached p' < 0.5 p'0 in 3.33, 1.87, 0.75, 0.75, 3.25, 0.90 cycles
-    (`scripts/studies/rev_seed_scan.py --seeds 1 2 3 4 5 6 --csr 0.3`; e 0.760-0.769). At CSR 0.2,
+    (`scripts/probes/rev_seed_scan.py --seeds 1 2 3 4 5 6 --csr 0.3`; e 0.760-0.769). At CSR 0.2,
     the earlier loading, seed 1's packing (e 0.7668) kept p' above 0.879 p'0 for 15 cycles (issue 22):
     there the count is set by the packing's network, not by its void ratio."""
     cfg = RevConfig(n_particles=300, model=1, scale=10.0, seed=1)
@@ -62,7 +62,7 @@ def test_a_loose_state_at_the_top_zones_stress_prepares_at_that_stress(tmp_path)
     rev_yade.packing.prepare's two paths: compacted at 30 kPa and unloaded, or, where that packing
     flows at rest (PackingFlows: it did on the packings of cache v11, it did not on a cold cache on
     2026-12-18), compacted at its own stress. Under the column's coupling (total stresses held,
-    undrained) it still collapses: docs/rev_yade.md, 'Loose states'."""
+    undrained) it still collapses: docs/rev_yade_results.md, 'Loose states'."""
     from rev_yade.packing import P_COMPACT_MIN
     cfg = RevConfig(n_particles=300, model=1, scale=100.0, seed=1, cache_dir=str(tmp_path))
     sv = TOP_ZONE_SIGMA_V

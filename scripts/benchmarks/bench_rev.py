@@ -66,7 +66,7 @@ def engine(cfg, n_workers, nz, n_macro, nsub, grad, cpu=None):
     return work / wall
 
 
-COLUMN_NSUB = 49   # DEM steps per macro step of the default DEM column (docs/rev_yade.md, "DEM time step")
+COLUMN_NSUB = 49   # DEM steps per macro step of the default DEM column (docs/rev_yade_results.md, "DEM time step")
 DEFAULT_DEM = tomllib.loads((Path(__file__).parents[2] / "configs/column_default_dem.toml").read_text())["material"]
 COLUMN_TOML = """
 [run]
