@@ -18,7 +18,8 @@ nothing of theirs imports it (tests/test_layers.py).
   backend's scenario, tests/test_rev_pool.py); the DEM column against the paper (docs/column_vs_paper.md):
   ``rev_column_states``, ``rev_critical_state``, ``dem_column_variants``, ``rev_first_unloading``,
   ``dem_hourglass_moduli``.
-- ``rows``: the resumable result files of the studies that run job queues.
+- ``rows``: the resumable result files of the studies that run job queues; ``options``: the command-line
+  options of those that run whole configs.
 
 One-off investigations of earlier issues, whose results are written in the docs, are in scripts/probes/.
 """

@@ -22,6 +22,8 @@ from fvm.site.motion import G_STANDARD
 from fvm.io.plots import pyplot, save_figure
 from fvm.app.run import run
 
+from .options import add_run_options, run_options
+
 RECORDS = {"Gilroy Array #1 (90)": "ground_motions/RSN765_LOMAP_G01090.AT2",
            "Gilroy - Gavilan College (67)": "ground_motions/RSN763_LOMAP_GIL067.AT2"}
 
@@ -47,10 +49,8 @@ def figures_of(run_dir: Path) -> dict:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("config")
+    add_run_options(ap)
     ap.add_argument("--out", required=True)
-    ap.add_argument("--set", nargs="*", default=[], help="config overrides for both runs (KEY=VALUE)")
-    ap.add_argument("--no-figures", action="store_true", help="the runs' own figures/ not drawn (`python -m fvm plot "
-                                                              "DIR` draws them later)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -62,8 +62,7 @@ def main(argv=None):
     for label, record in RECORDS.items():
         cfg = out / f"{Path(record).stem}.toml"
         cfg.write_text(text.replace(paper, record))
-        figures[label] = figures_of(run(cfg, out / Path(record).stem, overrides=args.set,
-                                         figures=not args.no_figures))
+        figures[label] = figures_of(run(cfg, out / Path(record).stem, **run_options(args)))
     (out / "records.json").write_text(json.dumps(figures, indent=1))
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9, 5), sharey=True)

@@ -22,6 +22,8 @@ from fvm.app import checkpoint
 from fvm.io import results
 from fvm.app.run import run
 
+from .options import add_run_options, run_options
+
 
 def one_checkpoint_at(at: float):
     """Make the run's schedule fire once, at ``at`` s (a study hook: the configs' schedule is regular)."""
@@ -37,11 +39,9 @@ def one_checkpoint_at(at: float):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("config")
+    add_run_options(ap)
     ap.add_argument("--at", type=float, default=0.2, help="time of the one reload (s)")
     ap.add_argument("--out", required=True)
-    ap.add_argument("--set", nargs="*", default=[], help="config overrides for both runs (KEY=VALUE)")
-    ap.add_argument("--no-figures", action="store_true", help="the runs' own figures/ not drawn (`python -m fvm plot "
-                                                              "DIR` draws them later)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -52,9 +52,8 @@ def main(argv=None):
         cfgs[name] = config_dir / f".{name}_{Path(args.config).name}"
         cfgs[name].write_text(text.replace("[run]", f"[run]\n{line}", 1))
     try:
-        kw = dict(overrides=args.set, figures=not args.no_figures)
-        a = results.read(run(cfgs["no_reload"], out / "no_reload", **kw) / "results.h5")
-        b = results.read(run(cfgs["one_reload"], out / "one_reload", **kw) / "results.h5")
+        a = results.read(run(cfgs["no_reload"], out / "no_reload", **run_options(args)) / "results.h5")
+        b = results.read(run(cfgs["one_reload"], out / "one_reload", **run_options(args)) / "results.h5")
     finally:
         for cfg in cfgs.values():
             cfg.unlink()

@@ -32,6 +32,7 @@ def test_every_study_has_a_smoke_test():
     """A module added to studies/ gets its smoke test here (or says why it has none)."""
     source = (REPO / "tests" / "test_studies_smoke.py").read_text()
     covered_elsewhere = {"rows": "a helper, run by rev_column_states and rev_critical_state",
+                         "options": "a helper, run by record_comparison and reload_sensitivity",
                          "mpi_check": "tests/test_rev_pool.py::test_mpi_backend_equals_local_pool",
                          "packing_fingerprint": "test_packing_fingerprint below (slow)"}
     for path in sorted((REPO / "studies").glob("*.py")):
