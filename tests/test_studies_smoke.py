@@ -226,6 +226,7 @@ def test_packing_fingerprint(capsys):
     """Prepares the reference packing afresh (about 15 s): the same check as tests/test_packing_fingerprint.py,
     through the command line that rewrites the reference."""
     main("packing_fingerprint")
-    got = json.loads(capsys.readouterr().out)
+    out = capsys.readouterr().out
+    got = json.loads(out[out.index("{\n"):])    # after the preparation's log lines
     ref = json.loads((DATA / "reference" / "packing_fingerprint.json").read_text())
     assert got["fingerprint"] == ref["fingerprint"]
