@@ -3,7 +3,7 @@ at 0.8 g, the strongest 0.5 s) with one REV choice changed at a time (issue 23: 
 can trust), and the paper's statements checked on each: does p' rise first at every level, how
 many zones reach p' ~ 0, the peak accelerations, the top zone's strain. Each run names its packings.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/dem_column_variants.py --out runs/column_variants \
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.dem_column_variants --out runs/column_variants \
         --variants default walls preshear2 n1000          # --report for the table
 
 A variant whose run directory holds results.h5 is not re-run. p' ~ 0: below 5 % of p'0. "First

@@ -6,7 +6,7 @@ p'/p'0 at q = 0, the strain it took, and what the contact network lost on the wa
 initial force-carrying sphere-sphere contacts that no longer carry force, the mechanical coordination
 before and after, and the sliding / rolling-limit shares at q = 0.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_first_unloading.py \
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.rev_first_unloading \
         --packings d95483e52e8250d7bfb3:9 59134e46f807c327ca41:5 5f085b0ecfe02b280067:0 [--e0 0.76]
 
 Each packing as KEY:ZONE (the zone's K0 stress is the packing's own); the shipped ones are in

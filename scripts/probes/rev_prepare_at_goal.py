@@ -3,9 +3,9 @@ path, taken directly, instead of compaction at P_COMPACT_MIN = 30 kPa and unload
 cache DIR under its key + "_atgoal" (docs/column_vs_paper.md, section 3). Run with GEOMS_DATA pointing
 to a folder without packings/ so that no shipped packing stands in:
 
-    GEOMS_DATA=/tmp/nodata OMP_NUM_THREADS=1 .venv/bin/python scripts/studies/rev_prepare_at_goal.py ZONE E0 DIR
+    GEOMS_DATA=/tmp/nodata OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_prepare_at_goal.py ZONE E0 DIR
 
-then scripts/studies/rev_first_unloading.py --cache DIR --packings KEY_atgoal:ZONE.
+then python -m studies.rev_first_unloading --cache DIR --packings KEY_atgoal:ZONE.
 """
 import sys
 import time
