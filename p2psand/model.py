@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fvm.material import check_step, check_stress, deviator
+from fvm.material import MaterialBase, check_stress, deviator
 from fvm.material.measures import relative_density, void_ratio
 
 from . import kernel
@@ -21,7 +21,7 @@ _STATE_KEYS = ("stress", "alpha", "alpha_in", "fabric", "void_ratio", "memory", 
 _TENSOR_KEYS = ("stress", "alpha", "alpha_in", "fabric")
 
 
-class BoundingSurfaceModel:
+class BoundingSurfaceModel(MaterialBase):
     """Shared engine. Subclasses set ``parameter_class``."""
 
     parameter_class: type = P2PSandParameters
@@ -90,8 +90,7 @@ class BoundingSurfaceModel:
                                  f"e_max={pr.e_max}: e in {e.min()}..{e.max()}")
         return e
 
-    def step(self, strain_rate: np.ndarray, dt: float, spin: np.ndarray | None = None) -> np.ndarray:
-        strain_rate, dt, spin = check_step(strain_rate, dt, spin, self.nz)
+    def _step(self, strain_rate: np.ndarray, dt: float, spin: np.ndarray | None) -> np.ndarray:
         # Jaumann rotation of every tensor state variable (objectivity), the strain increment, the
         # integration and the moduli at the new state, in one compiled call
         spin = self._no_spin if spin is None else spin

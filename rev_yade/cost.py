@@ -44,6 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fvm.material import MaterialBase, check_stress
+
 from .config import RevConfig, young_from_emod
 from .pool import NOMINAL_RATE, deal, zone_void_ratios
 
@@ -163,9 +165,10 @@ def workers_for(backend: str, workers, cores: int) -> int:
     return int(workers) if workers else cores
 
 
-class RevCost:
+class RevCost(MaterialBase):
     """The rev_yade engine's `fvm.material.registry.CostModel`: a stand-in for its `Pool` in the
-    host's start-up, then the prediction."""
+    host's start-up, then the prediction. It checks its inputs as the pool does (the Material rules
+    but 2: ``step`` holds the initial stress, it does not integrate)."""
 
     def __init__(self, cfg: RevConfig, backend: str, workers, cores: int, law: dict | None = None,
                  sample: bool | None = None):
@@ -180,8 +183,6 @@ class RevCost:
 
     # ------------------------------------------------ the Material's start-up, without its work
     def initialize(self, stress, void_ratio=None, relative_density=None, seed=None, **zone_data):
-        from fvm.material import check_stress
-
         from .packing import check_goal, find
         stress = check_stress(stress, "RevCost.initialize")
         nz = len(stress)
@@ -222,7 +223,7 @@ class RevCost:
     def moduli(self):
         return (np.array([r["K"] for r in self.rows]), np.array([r["G"] for r in self.rows]))
 
-    def step(self, strain_rate, dt, spin=None):
+    def _step(self, strain_rate, dt, spin):
         self._n_sub = np.array([n_sub_of(dt, r["dt_crit"]) for r in self.rows])
         return self._stress.copy()
 
@@ -235,7 +236,10 @@ class RevCost:
         return {"stress": self._stress.copy()}
 
     def restore(self, state):
-        self._stress = np.array(state["stress"], float)
+        stress = np.array(state["stress"], float)
+        if stress.shape != (self.nz, 3, 3):
+            raise ValueError(f"RevCost.restore: state stress has shape {stress.shape}, the model ({self.nz}, 3, 3)")
+        self._stress = stress
 
     def close(self):
         pass

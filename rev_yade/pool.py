@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from fvm.material import check_step, check_stress
+from fvm.material import MaterialBase, check_stress
 from fvm.material.measures import void_ratio as void_ratio_of
 
 from .config import RevConfig
@@ -51,7 +51,7 @@ def deal(cost: np.ndarray, n_workers: int) -> list[np.ndarray]:
     return [np.sort(order[worker == w]) for w in range(n_workers)]
 
 
-class Pool:
+class Pool(MaterialBase):
     """DEM REV per zone (Material protocol). Stress tension-positive (Pa), strain rate 1/s.
 
     Pool(config=None, n_workers=None, backend='local', timeout=DEFAULT_TIMEOUT, launcher=None, **config_fields)
@@ -134,10 +134,9 @@ class Pool:
         """Each zone's packing (rev_yade.packing.identity): key, e, stress reached, coordination, mu_c."""
         return [dict(zone=int(m["zone"]), **m["identity"]) for m in self.packing_info]
 
-    def step(self, strain_rate: np.ndarray, dt: float, spin: np.ndarray | None = None) -> np.ndarray:
+    def _step(self, strain_rate: np.ndarray, dt: float, spin: np.ndarray | None) -> np.ndarray:
         """Advance every REV by dt (s) under velocity gradient strain_rate + spin; return the
         homogenised effective stress [nz,3,3] (Pa, tension-positive)."""
-        strain_rate, dt, spin = check_step(strain_rate, dt, spin, self.nz)
         grad = strain_rate if spin is None else strain_rate + spin
         t = time.perf_counter()
         replies = self._call(lambda w: Step(self.zones[w].tolist(), grad[self.zones[w]], dt))

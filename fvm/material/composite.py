@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .protocol import Diagnostics, NominalCost, Timing, check_step, check_stress
+from .conformance import MaterialBase
+from .protocol import Diagnostics, NominalCost, Timing, check_stress
 
 
-class ZoneGroups:
+class ZoneGroups(MaterialBase):
     def __init__(self, groups, n_zones: int):
         self.groups = [(np.asarray(z, int), m) for z, m in groups]
         seen = np.sort(np.concatenate([z for z, _ in self.groups]))
@@ -38,8 +39,7 @@ class ZoneGroups:
             m.initialize(stress[zones], **{k: v for k, v in part.items()
                                            if not (np.ndim(v) and np.all(np.isnan(np.asarray(v, float))))})
 
-    def step(self, strain_rate, dt, spin=None):
-        strain_rate, dt, spin = check_step(strain_rate, dt, spin, self.nz)
+    def _step(self, strain_rate, dt, spin):
         return self._gather([m.step(strain_rate[z], dt, None if spin is None else spin[z]) for z, m in self.groups],
                             (3, 3))
 

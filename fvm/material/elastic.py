@@ -4,11 +4,12 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .protocol import check_step, check_stress
+from .conformance import MaterialBase
+from .protocol import check_stress
 from .schema import ConfigError, Table
 
 
-class LinearElastic:
+class LinearElastic(MaterialBase):
     """Bulk modulus K and shear modulus G in Pa, scalars or per-zone arrays.
 
     The stress rate is objective (Jaumann) when a spin is given.
@@ -36,8 +37,11 @@ class LinearElastic:
         self._K = np.broadcast_to(self.bulk_modulus, (nz,)).astype(float)
         self._G = np.broadcast_to(self.shear_modulus, (nz,)).astype(float)
 
-    def step(self, strain_rate, dt, spin=None):
-        strain_rate, dt, spin = check_step(strain_rate, dt, spin, len(self.stress))
+    @property
+    def nz(self) -> int:
+        return len(self.stress)
+
+    def _step(self, strain_rate, dt, spin):
         elastic_update(self.stress, strain_rate, np.zeros_like(strain_rate) if spin is None else spin,
                        self._K, self._G, dt)
         return self.stress.copy()
