@@ -8,6 +8,10 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
+
+from fvm.material.conformance import Case
+from fvm.material.measures import isotropic
 from fvm.material.schema import ConfigError, Table, density_zone_data, validate_density
 
 from .model import DM04, SUBSTEP_STRAIN, P2PSand
@@ -18,6 +22,7 @@ class _Engine:
     model_class = P2PSand
     defaults = TOYOURA
     density_keys = ("relative_density", "void_ratio")
+    case_density = ("relative_density", 0.6)   # the conformance case's initial density
 
     @property
     def zone_keys(self):   # per zone through zone_data: layers may differ in them and share one material
@@ -44,6 +49,12 @@ class _Engine:
 
     def zone_data(self, table, n_zones):
         return density_zone_data(table, n_zones, self.density_keys)
+
+    def conformance_cases(self):
+        """Two zones at 100 kPa isotropic, Toyoura constants (fvm.material.conformance)."""
+        key, value = self.case_density
+        return [Case(self.model_class.__name__.lower(), self.model_class, isotropic(100e3, 2),
+                     {key: np.full(2, value)})]
 
     def reference(self):
         """The [material] keys (docs/config.md); ``parameters.<name>`` for every model constant."""
@@ -74,3 +85,4 @@ class DM04Engine(_Engine):
     model_class = DM04
     defaults = TOYOURA_DM04
     density_keys = ("void_ratio",)
+    case_density = ("void_ratio", 0.8)

@@ -144,6 +144,11 @@ class RevEngine:
         from .cost import RevCost
         return RevCost(self._rev_config(table), table.get("backend", "local"), table.get("workers"), cores)
 
+    def conformance_cases(self):
+        """The test REV's cases (`rev_yade.testing.conformance_cases`)."""
+        from .testing import conformance_cases
+        return conformance_cases()
+
     def serve_worker(self, table) -> bool:
         """With ``backend = "mpi"`` on a rank above 0: serve rank 0's pool until it closes (True);
         else False (rank 0, or another backend)."""

@@ -1,7 +1,10 @@
-"""Small REVs shared by the tests and scripts (model 1, a few hundred particles)."""
+"""Small REVs shared by the tests and scripts (model 1, a few hundred particles), and the
+engine's conformance cases."""
 from __future__ import annotations
 
 import dataclasses
+import os
+import signal
 
 import numpy as np
 
@@ -69,3 +72,38 @@ def run_scenario(pool, nz: int = 3, n_steps: int = 5, rate: float = 20.0, initia
     rates = scenario_rates(nz, rate)
     out = np.array([pool.step(rates, dt) for _ in range(n_steps)])
     return out, pool.measures()
+
+
+def conformance_cases() -> list:
+    """The engine's cases of the Material rules (`fvm.material.conformance`), marked ``yade``: 2
+    zones of the test REV at 100 kPa isotropic, e0 = TEST_E0, as the pool inline (every rule; rule
+    9: the worker's REVs dropped), on one local worker (rules 8 to 10: the worker killed), and as
+    the cost model (`rev_yade.cost.RevCost`: every rule but 2, its step holds the initial stress)."""
+    from fvm.material.conformance import CHECKS, Case
+
+    from .cost import RevCost
+    stress, data = np.stack([ISO] * 2), {"void_ratio": np.full(2, TEST_E0)}
+    dem = dict(rate=20.0, dt=lambda m: 8.5 * m.packing_info[0]["dt_crit"], exact_restore=False, marks=("yade",))
+    return [Case("rev_yade", lambda: _pool("inline"), stress, data, fail=_drop_revs, probe_options={"relax": 50}, **dem),
+            Case("rev_yade.local", lambda: _pool("local"), stress, data, fail=_kill_worker, lost=True,
+                 rules=("rule8", "rule9", "rule10"), **dem),
+            Case("rev_yade.cost", lambda: RevCost(test_config(), "local", 1, 1), stress, data, dt=lambda m: 1e-5,
+                 rules=tuple(n for n in CHECKS if n != "rule2"), marks=("yade",))]
+
+
+def _pool(backend: str):
+    from .pool import Pool
+    packing("periodic", ISO)   # the cache holds the packing
+    return Pool(test_config(), backend=backend, n_workers=1)
+
+
+def _drop_revs(pool) -> list:
+    """Inline: worker 0 forgets its REVs (its next step fails) -> its zones."""
+    pool.workers[0].worker.revs.clear()
+    return pool.zones[0].tolist()
+
+
+def _kill_worker(pool) -> list:
+    """Local: worker 0 killed -> its zones."""
+    os.kill(pool.worker_pids()[0], signal.SIGKILL)
+    return pool.zones[0].tolist()

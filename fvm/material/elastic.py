@@ -4,7 +4,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .conformance import MaterialBase
+from .conformance import Case, MaterialBase
+from .measures import isotropic
 from .protocol import check_stress
 from .schema import ConfigError, Table
 
@@ -106,6 +107,10 @@ class ElasticEngine:
 
     def zone_data(self, table, n_zones) -> dict:
         return {}
+
+    def conformance_cases(self) -> list[Case]:
+        """Two zones at 100 kPa isotropic, E = 50 MPa, nu = 0.3 (fvm.material.conformance)."""
+        return [Case("elastic", lambda: LinearElastic.from_young(50e6, 0.3), isotropic(100e3, 2))]
 
     def reference(self) -> list[dict]:
         """The [material] keys (docs/config.md)."""

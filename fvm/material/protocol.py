@@ -4,9 +4,9 @@ Arrays are batched over the ``nz`` zones of the mesh, float64, SI units. Stress 
 stress, tension-positive (Pa); strain rate is the symmetric part of the velocity gradient (1/s,
 extension positive), spin its antisymmetric part (1/s). The host adds the pore pressure.
 
-Rules (``tests/test_material_contract.py`` checks each of them on every engine; rule 10, which
-only engines with workers can meet, on the REV pool's local workers in ``tests/test_rev_pool.py``;
-an engine deriving from ``fvm.material.conformance.MaterialBase`` gets rules 3 and 4 from its ``step``):
+Rules (``fvm.material.conformance`` has one check per rule, run by ``tests/test_material_contract.py``
+on every registered engine's cases; an engine deriving from ``conformance.MaterialBase`` gets
+rules 3 and 4 from its ``step``):
 
 1. ``initialize(stress, **zone_data)`` takes the initial effective stress ``[nz, 3, 3]``
    (symmetric) and fixes ``nz`` for the life of the material. ``zone_data`` holds per-zone

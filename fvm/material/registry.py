@@ -31,6 +31,11 @@ class Engine(Protocol):
         """Per-zone data from the table for ``Material.initialize`` (protocol rule 1), e.g. the
         initial ``relative_density`` [n_zones]."""
 
+    def conformance_cases(self) -> list:
+        """Small cases of the engine's material (`fvm.material.conformance.Case`), on which
+        ``tests/test_material_contract.py`` runs every rule's check (a plug-in's own tests:
+        ``conformance.check_engine``)."""
+
 
 class WorkerEntry(Protocol):
     """Optional: an engine whose workers may be started by the same command as the host (e.g.
@@ -90,6 +95,12 @@ def serve_worker(engine, table: dict) -> bool:
     return bool(serve is not None and serve(table))
 
 
+def conformance_cases_of(engine) -> list:
+    """The engine's conformance cases (its ``conformance_cases()``; none where it has none)."""
+    make = getattr(engine, "conformance_cases", None)
+    return [] if make is None else list(make())
+
+
 def reference_of(engine) -> list[dict]:
     """The engine's [material] keys for docs/config.md (its optional ``reference()``): dicts with
     ``key``, ``kind``, ``unit``, ``default``, ``range``, ``doc`` and ``per_zone`` (one material for
@@ -142,6 +153,9 @@ class _Lazy:
 
     def serve_worker(self, table):
         return serve_worker(self._load(), table)
+
+    def conformance_cases(self):
+        return conformance_cases_of(self._load())
 
     @property
     def zone_keys(self):
