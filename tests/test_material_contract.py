@@ -19,7 +19,7 @@ def params(cases):
 @pytest.mark.parametrize("case, check", params(CASES))
 def test_contract(case, check):
     if not conformance.check_case(case, [check])[check]:
-        pytest.skip(f"not all of {check} applies to {case.name}: no failure to provoke (the rest passed)")
+        pytest.skip(f"{check} on {case.name}: what needs a failure to provoke is not checked (the case has none)")
 
 
 def test_every_registered_engine_supplies_a_conformance_case():
