@@ -57,7 +57,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fvm.io import data
+from fvm.spec import data
 from fvm.site.motion import G_STANDARD, GroundMotion
 
 DEFAULT_PATH = data.path("reference", "deepsoil_example2_le", "ds-example-2a-le.xlsx")

@@ -427,7 +427,7 @@ frequency = {frequency}
 def parse_config(text: str):
     import tomllib
 
-    from fvm.app import config
+    from fvm.spec import config
     return config.parse(tomllib.loads(text))
 
 

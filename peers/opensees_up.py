@@ -255,7 +255,7 @@ def side_by_side(permeability: float, record: str, pga: float = 0.8, strongest: 
     host result, peer result); surface acceleration m/s2, excess pore pressure at ``depth`` m, Pa."""
     import tomllib
 
-    from fvm.app import config
+    from fvm.spec import config
     from fvm.core.damping import RayleighDamping
     from fvm.site.column import prepare_motion
 

@@ -83,7 +83,7 @@ class RevConfig:
     @staticmethod
     def library_path() -> Path:
         """The packings shipped with the code, read-only (``<key>.scene.gz``): ``packings/`` under the
-        data root ($GEOMS_DATA, else the repository's data/, as fvm.io.data)."""
+        data root ($GEOMS_DATA, else the repository's data/, as fvm.spec.data)."""
         root = os.environ.get("GEOMS_DATA")
         return (Path(root).expanduser() if root else Path(__file__).resolve().parents[1] / "data") / "packings"
 

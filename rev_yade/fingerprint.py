@@ -20,7 +20,7 @@ import numpy as np
 
 from .config import CACHE_VERSION, RevConfig
 
-REFERENCE = "reference/packing_fingerprint.json"   # under the data root (fvm.io.data)
+REFERENCE = "reference/packing_fingerprint.json"   # under the data root (fvm.spec.data)
 CASE = dict(config=dict(n_particles=100, model=1, scale=10.0, seed=7), e0=0.70,
             goal=[[-100e3, 0, 0], [0, -100e3, 0], [0, 0, -100e3]])
 

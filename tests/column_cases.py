@@ -4,7 +4,7 @@ import tomllib
 import numpy as np
 
 from conftest import REPO
-from fvm.app import config
+from fvm.spec import config
 from fvm.core.boundary import PrescribedVelocity
 from fvm.site.column import build_model
 

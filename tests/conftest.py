@@ -16,7 +16,7 @@ else:
     os.environ["GEOMS_CACHE"] = tempfile.mkdtemp(prefix="geoms-test-cache-")
     atexit.register(shutil.rmtree, os.environ["GEOMS_CACHE"], True)
 
-from fvm.io import data as _data  # noqa: E402
+from fvm.spec import data as _data  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = _data.root()   # the repository's data/ (or $GEOMS_DATA)

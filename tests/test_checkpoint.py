@@ -144,7 +144,7 @@ def test_a_checkpoint_not_of_the_models_format_and_shapes_is_refused(finished, t
 
 def test_a_checkpoint_holds_the_models_state_bit_for_bit(finished, tmp_path):
     """What is restored is what was saved: every array (dtype, shape, bytes) and scalar (type, value)."""
-    from fvm.app import config
+    from fvm.spec import config
     from fvm.site.column import build_model
     c = config.load(finished / "config.toml")
     model, other = build_model(c), build_model(c)

@@ -7,7 +7,8 @@ import tomllib
 import pytest
 
 from conftest import REPO
-from fvm.app import config, configdoc
+from fvm.app import configdoc
+from fvm.spec import config, keys
 from fvm.io import datasets
 from fvm.material.registry import available_engines, reference_of
 
@@ -51,7 +52,7 @@ def known_keys(section: str, tables: dict, engine_table: str | None = None) -> s
 
 
 def documented(cls) -> set[str]:
-    return {f.metadata["name"] or f.name for f in config.keys_of(cls)}
+    return {f.metadata["name"] or f.name for f in keys.keys_of(cls)}
 
 
 @pytest.mark.parametrize("section", VARIANTS)

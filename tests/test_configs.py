@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO
-from fvm.app import config
+from fvm.spec import config
 from fvm.site.column import prepare_motion
 from fvm.site.motion import AT_REST
 from rev_yade.engine import initial_void_ratio
@@ -64,7 +64,7 @@ def test_rev_bad_void_ratio_limits_are_named(tmp_path, limits, message):
 def test_variants_are_the_default_dem_column_plus_their_changes(variant, changed):
     import tomllib
 
-    from fvm.app import sources
+    from fvm.spec import sources
     base = tomllib.loads((REPO / "configs/column_default_dem.toml").read_text())
     data, text = sources.read(REPO / "configs" / f"{variant}.toml")
     expected = sources.merge(base, {**changed, "run": {"title": data["run"]["title"]}})

@@ -20,7 +20,7 @@ pytest.importorskip("openseespy.opensees", reason="openseespy not installed (pip
 import fvm.site.column as column_module  # noqa: E402
 from fvm.core.boundary import Pressure  # noqa: E402
 from fvm.core.damping import RayleighDamping  # noqa: E402
-from fvm.io.data import root  # noqa: E402
+from fvm.spec.data import root  # noqa: E402
 from fvm.site.column import build_model, prepare_motion  # noqa: E402
 from p2psand.params import TOYOURA_DM04  # noqa: E402
 from peers import opensees_dm04 as od  # noqa: E402

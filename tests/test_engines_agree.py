@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO
-from fvm.app import config
+from fvm.spec import config
 from fvm.lab import element_test as et
 from p2psand import P2PSand
 from rev_yade import Pool, testing

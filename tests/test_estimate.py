@@ -82,7 +82,7 @@ def test_dem_estimate_gives_the_dt_and_step_counts_a_short_run_prints(tmp_path, 
 
 def paper_cost(cores, backend="mpi", workers=None, tmp_cache=None):
     """The cost model of the paper's column (10 zones, 7000 spheres) with an empty cache: the law only."""
-    from fvm.app import config
+    from fvm.spec import config
     from fvm.site.column import build_model
     c = config.load(REPO / "configs/column_dem_dr60.toml",
                     overrides=[f'material.backend="{backend}"', f'material.cache_dir="{tmp_cache}"', "run.duration=0.01"]

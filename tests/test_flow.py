@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO
-from fvm.app import config
+from fvm.spec import config
 from fvm.core.boundary import Pressure
 from fvm.core.flow import GAMMA_G, Drained, Flow, Inflow
 from fvm.core.mesh import box, column

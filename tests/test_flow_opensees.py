@@ -24,7 +24,7 @@ import pytest
 pytest.importorskip("openseespy.opensees", reason="openseespy not installed (pip install openseespy)")
 
 from fvm.core.damping import RayleighDamping  # noqa: E402
-from fvm.io.data import root  # noqa: E402
+from fvm.spec.data import root  # noqa: E402
 from peers import opensees_up as up  # noqa: E402
 from test_flow import terzaghi_degree  # noqa: E402
 

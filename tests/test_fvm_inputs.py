@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from conftest import DATA, REPO
-from fvm.app import config
+from fvm.spec import config
 
 GOOD = f"""
 [run]

@@ -181,7 +181,7 @@ def test_cost_estimate_is_timed_on_warm_steps(tmp_path, monkeypatch, capsys):
     """Issue 12: the estimate timed the start-up (12.6 min printed, 0.1 s taken)."""
     import re
 
-    from fvm.app import config
+    from fvm.spec import config
     from fvm.material import registry as engines
     from fvm.site import column
     registry = {**engines.available_engines(), "slowstart": SlowStart()}

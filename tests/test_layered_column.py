@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO
-from fvm.app import config, sources
+from fvm.spec import config, sources
 from fvm.core.flow import GAMMA_G
 from fvm.site.column import build_model
 

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from scipy.signal import butter, sosfiltfilt
 
-from fvm.app import config
+from fvm.spec import config
 from fvm.material.composite import ZoneGroups
 from fvm.site.column import attach_base_motion, build_model, prepare_motion
 from peers.layered_sh import resonances, surface_over_outcrop

@@ -8,7 +8,7 @@ import pytest
 from conftest import REPO
 
 PACKAGES = ("fvm", "p2psand", "rev_yade", "peers")
-FVM_LAYERS = ("material", "core", "site", "lab", "io", "app")   # each may import the ones before it
+FVM_LAYERS = ("material", "core", "spec", "site", "lab", "io", "app")   # each may import the ones before it
 
 
 def module_name(path: Path) -> str:

@@ -168,7 +168,7 @@ def test_window_and_taper():
 def ricker_config(tmp_path, **motion):
     """A 10 Hz Ricker pulse peaking at 0.15 s (0.3 g), 2 s long at dt 1 ms, as a config's [motion]
     with the defaults (taper 0.2 s, baseline correction) but for ``motion``; (config, record in m/s^2)."""
-    from fvm.app import config
+    from fvm.spec import config
     t = np.arange(2001) * 1e-3
     x = (np.pi * 10.0 * (t - 0.15)) ** 2
     a = 0.3 * (1 - 2 * x) * np.exp(-x)                    # g; |a(0)| = 3e-9 g: at rest

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from conftest import DATA, REPO
-from fvm.app import cli, config
+from fvm.app import cli
+from fvm.spec import config
 from fvm.site.motion import G_STANDARD, read_motion
 
 GILROY = DATA / "ground_motions" / "RSN765_LOMAP_G01090.AT2"

@@ -13,8 +13,8 @@ from pathlib import Path
 
 from ..io.results import read as read_file
 from ..io.tables import to_dataframe
-from . import config as cfgmod
-from . import sources
+from ..spec import config as cfgmod
+from ..spec import sources
 from .run import run as run_file
 
 __all__ = ["load", "read", "run", "to_dataframe"]

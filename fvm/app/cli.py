@@ -40,7 +40,8 @@ def main(argv=None):
     p.add_argument("out")
     args = parser.parse_args(argv)
     from ..site.column import build_mesh, prepare_motion
-    from . import config, run
+    from ..spec import config
+    from . import run
 
     try:
         if args.command in ("run", "resume") and run.serve_if_worker(

@@ -1,4 +1,4 @@
-"""docs/config.md, generated from the typed config sections (fvm.app.config: each key's metadata) and the
+"""docs/config.md, generated from the typed config sections (fvm.spec.sections: each key's metadata) and the
 engines' reference tables (fvm.material.registry.reference_of), so that it cannot drift from them:
 ``python -m fvm.app.configdoc > docs/config.md``; tests/test_config_doc.py fails when it is stale and
 when the parser reads a key the reference does not list.
@@ -8,20 +8,22 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..material.registry import available_engines, reference_of, zone_keys_of
-from . import config as cfg
+from ..material.schema import MISSING
+from ..spec.keys import field_default, keys_of
+from ..spec.sections import (RUN_KEYS, BoundaryConfig, DampingConfig, EquilibriumConfig, LayerConfig, MeshConfig,
+                             MotionConfig, OutputConfig, RunConfig, SoilConfig, WaterConfig)
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLES = ("configs/example_layered_s_wave_compliant.toml", "configs/example_user_record_ms2.toml")
-SECTIONS = [("run", cfg.RunConfig, ("engine",) + cfg.RUN_KEYS), ("mesh", cfg.MeshConfig, None),
-            ("soil", cfg.SoilConfig, None), ("[layer]", cfg.LayerConfig, None), ("water", cfg.WaterConfig, None),
-            ("motion", cfg.MotionConfig, None), ("boundary", cfg.BoundaryConfig, None),
-            ("damping", cfg.DampingConfig, None), ("equilibrium", cfg.EquilibriumConfig, None),
-            ("output", cfg.OutputConfig, None)]
+SECTIONS = [("run", RunConfig, ("engine",) + RUN_KEYS), ("mesh", MeshConfig, None), ("soil", SoilConfig, None),
+            ("[layer]", LayerConfig, None), ("water", WaterConfig, None), ("motion", MotionConfig, None),
+            ("boundary", BoundaryConfig, None), ("damping", DampingConfig, None),
+            ("equilibrium", EquilibriumConfig, None), ("output", OutputConfig, None)]
 KINDS = {float: "number", int: "integer", str: "string", bool: "boolean", list: "list", dict: "table"}
 
 INTRO = """# Config reference
 
-Generated from the typed config sections (`fvm/app/config.py`: every key is a field whose metadata
+Generated from the typed config sections (`fvm/spec/sections.py`: every key is a field whose metadata
 holds its unit, check and dependencies, and the parser reads it through them) and the engines'
 reference tables, by `python -m fvm.app.configdoc > docs/config.md`; `tests/test_config_doc.py` fails
 when this file is stale or when the parser reads a key it does not list.
@@ -92,8 +94,8 @@ def _range(m) -> str:
 def _default(f, m) -> str:
     if m["shown"] is not None:
         return m["shown"]
-    d = cfg.field_default(f)
-    if d is cfg.MISSING:
+    d = field_default(f)
+    if d is MISSING:
         return "required"
     if d is None:
         return "none"
@@ -108,7 +110,7 @@ def section(name, cls, only=None) -> list[str]:
     head = f"## [{name}]" if not name.startswith("[") else f"## [{name}] (an array of tables)"
     lines = [head, "", "| key | type | unit | default | range / choices | needs | excludes | what |",
              "|---|---|---|---|---|---|---|---|"]
-    fields = cfg.keys_of(cls)
+    fields = keys_of(cls)
     if only is not None:
         fields = [f for n in only for f in fields if f.name == n]
     for f in fields:

@@ -23,8 +23,8 @@ from ..material.protocol import diagnostics_of
 from ..material.registry import available_engines, cost_model_of
 from ..material.schema import ConfigError
 from ..site.column import build_mesh, build_model, history_nodes, material_groups, prepare_motion
+from ..spec import config as cfgmod
 from . import checkpoint
-from . import config as cfgmod
 
 # Model.solve_equilibrium checks every 10 steps; materials that start at their zones' geostatic
 # stress (the DEM REVs are prepared at it) pass the first check: the DEM column runs here took 10

@@ -23,8 +23,8 @@ from ..material.protocol import MaterialLost, diagnostics_of, provenance_of, tim
 from ..material.registry import available_engines, serve_worker
 from ..site.column import (attach_base_motion, build_model, describe_flow, describe_motion, describe_record,
                            history_nodes, prepare_motion)
+from ..spec import config as cfgmod
 from . import checkpoint
-from . import config as cfgmod
 from .progress import CostMeter, Progress, wall_breakdown
 from .snapshots import SnapshotTaker, check_capabilities
 

@@ -3,7 +3,8 @@
 ``Table(data, "material").get("void_ratio", float, 0.7, *positive)`` returns the value or the
 default and raises ``ConfigError: [material] void_ratio = -1.0: must be > 0``; ``finish()``
 rejects keys nobody read. Engines (``fvm.material.registry``) validate their ``[material]``
-table with it; ``fvm.app.config`` reads every other table.
+table with it; ``fvm.spec.config`` reads every other table (the site's plausible ranges:
+``fvm.spec.ranges``).
 """
 from __future__ import annotations
 
@@ -72,14 +73,6 @@ fraction = (lambda v: 0 <= v <= 1, "must be in [0, 1]")
 def plausible(low, high, unit):
     """A check for a physical input: inside [low, high] (in ``unit``), else an error saying so."""
     return (lambda v: low <= v <= high, f"outside the plausible range [{low:g}, {high:g}] {unit}")
-
-
-# plausible ranges of physical inputs (SI; pga in g): outside them a config is rejected
-PGA_MAX = 5.0
-ZONE_SIZE = (1e-3, 1e3)   # m
-DENSITY = plausible(500.0, 5000.0, "kg/m3")
-BIOT = (1e5, 1e11)        # Pa
-PERMEABILITY = (1e-12, 1.0)   # m/s, hydraulic conductivity (clay to open gravel); 0 is also allowed
 
 
 def validate_density(t: Table, keys=("relative_density", "void_ratio")) -> None:

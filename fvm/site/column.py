@@ -1,4 +1,4 @@
-"""The column builder: a validated config (``fvm.app.config.RunConfig``) made into a
+"""The column builder: a run's spec (:class:`fvm.spec.sections.RunConfig`, validated) made into a
 :class:`~fvm.core.model.Model` at geostatic rest, its base motion, and the recorded nodes."""
 from __future__ import annotations
 
@@ -15,11 +15,13 @@ from ..core.mesh import box, column, read_mesh, stacked_column
 from ..core.model import Model
 from ..material.composite import ZoneGroups
 from ..material.registry import available_engines, zone_keys_of
-from ..material.schema import ZONE_SIZE, ConfigError
+from ..material.schema import ConfigError
+from ..spec.ranges import ZONE_SIZE
+from ..spec.sections import DampingConfig, RunConfig, WaterConfig
 from .motion import G_STANDARD, read_motion
 
 
-def build_mesh(c):
+def build_mesh(c: RunConfig):
     m = c.mesh
     if c.layers:
         return stacked_column(zone_heights(c), tuple(m.zone_size[:2]))
@@ -37,7 +39,7 @@ def build_mesh(c):
     return mesh
 
 
-def prepare_motion(c):
+def prepare_motion(c: RunConfig):
     """The input motion as configured, or None: the window (cosine ramps of ``taper`` s at its ends:
     inside an explicit ``window``, outside a ``strongest`` window, which is kept whole; on the whole
     record at an end that is not at rest or is quiet over the ramp, never over a pulse near an end at
@@ -79,7 +81,7 @@ def describe_motion(motion) -> str:
 UNITS_SUSPECT = 2.0   # g: a text record read as g (units defaulted) whose raw peak exceeds this is likely m/s2
 
 
-def describe_record(c, motion) -> tuple[list[str], list[str]]:
+def describe_record(c: RunConfig, motion) -> tuple[list[str], list[str]]:
     """What the config's record resolves to, as lines for ``check`` and the start of ``run``:
     file, format and where its units came from, samples and dt, raw PGA (and when), the window
     in record time, the applied motion (samples, duration, scale factor, PGA, direction, base);
@@ -124,7 +126,7 @@ def describe_record(c, motion) -> tuple[list[str], list[str]]:
     return lines, warnings
 
 
-def describe_host(model, duration: float, c) -> str:
+def describe_host(model, duration: float, c: RunConfig) -> str:
     """The host's time stepping: dt, macro steps to ``duration`` (s), rows of results."""
     n = int(np.ceil((duration - model.time) / model.dt))
     every = max(1, int(round(c.output_interval / model.dt)))
@@ -141,32 +143,32 @@ def history_nodes(mesh) -> np.ndarray:
     return ids[np.argsort(mesh.nodes[ids, 2])]
 
 
-def build_damping(d):
-    """The host damping of a ``DampingConfig``, or None."""
+def build_damping(d: DampingConfig):
+    """The host damping of ``[damping]``, or None."""
     if d.kind == "rayleigh":
         return RayleighDamping(d.ratio, d.frequency)
     return LocalDamping(d.coefficient) if d.kind == "local" else None
 
 
 # ------------------------------------------------------------------ layers ([[layer]], top down)
-def zone_heights(c) -> np.ndarray:
+def zone_heights(c: RunConfig) -> np.ndarray:
     """Zone heights (m) of a layered column, bottom to top."""
     return np.concatenate([np.full(la.zones, la.thickness / la.zones) for la in reversed(c.layers)])
 
 
-def zone_layer(c) -> np.ndarray:
+def zone_layer(c: RunConfig) -> np.ndarray:
     """The layer (index into ``c.layers``, 0 = the top one) of every zone, bottom to top."""
     return np.concatenate([np.full(la.zones, i) for i, la in reversed(list(enumerate(c.layers)))])
 
 
-def layer_of(c, elevation, surface) -> np.ndarray:
+def layer_of(c: RunConfig, elevation, surface) -> np.ndarray:
     """The layer index (0 = top) at each ``elevation`` (m) below ``surface`` (m): the layer holding it."""
     tops = surface - np.concatenate([[0.0], np.cumsum([la.thickness for la in c.layers])])[:-1]
     depth_index = np.searchsorted(-tops, -np.asarray(elevation, float), side="right") - 1
     return np.clip(depth_index, 0, len(c.layers) - 1)
 
 
-def soil_profile(c, surface):
+def soil_profile(c: RunConfig, surface):
     """(density for vertical_stress, k0 as a function of elevation, zone densities): a layered
     column's per layer, a uniform one's scalars (kept scalar where all layers agree)."""
     if not c.layers:
@@ -179,7 +181,7 @@ def soil_profile(c, surface):
     return density, k0_at, rho[zone_layer(c)] if np.ndim(density) else density
 
 
-def material_groups(c, n_zones: int):
+def material_groups(c: RunConfig, n_zones: int):
     """(groups, zone data) of a config: ``groups`` a list of (zones, material table), one per
     material to build; ``zone_data`` the engine's ``zone_data`` as [n_zones] arrays (NaN in zones
     of a group whose layers do not give the key). A uniform column is one group. A layered column's
@@ -208,7 +210,7 @@ def material_groups(c, n_zones: int):
     return out, zone_data
 
 
-def build_material(c, n_zones: int, make=None):
+def build_material(c: RunConfig, n_zones: int, make=None):
     """(material, zone data) of the config (:func:`material_groups`): ``make(table, n)`` builds one
     group's material (default the engine's ``build``; the estimate passes its cost models); several
     groups are one :class:`~fvm.material.composite.ZoneGroups`."""
@@ -219,7 +221,7 @@ def build_material(c, n_zones: int, make=None):
     return ZoneGroups([(zones, make(table, len(zones))) for zones, table in groups], n_zones), zone_data
 
 
-def build_model(c, material=None, make=None) -> Model:
+def build_model(c: RunConfig, material=None, make=None) -> Model:
     """Mesh, material, water, damping, lateral boundaries and the geostatic initial state; the
     base is fixed (``attach_base_motion`` replaces it after equilibrium). ``material``: a stand-in
     for the engine's (its ``CostModel``, fvm.material.registry: the estimate); ``make``: a function
@@ -266,8 +268,8 @@ def build_model(c, material=None, make=None) -> Model:
     return model
 
 
-def build_hydro(w, mesh, water_table=None):
-    """The pore-pressure model of a ``WaterConfig``: :class:`Undrained` (zones whose centre is above
+def build_hydro(w: WaterConfig, mesh, water_table=None):
+    """The pore-pressure model of ``[water]``: :class:`Undrained` (zones whose centre is above
     ``water_table`` (m) are dry: Biot modulus 0), or :class:`Flow` (drainage = "flow")."""
     if w.drainage != "flow":
         dry = np.zeros(mesh.n_zones, bool) if water_table is None else mesh.zone_centroids()[:, 2] > water_table
@@ -282,7 +284,7 @@ def build_hydro(w, mesh, water_table=None):
     return Flow(mesh, w.biot_modulus, w.biot_coefficient, k, w.anisotropy, w.density)
 
 
-def add_flow_boundaries(model, w, water_table):
+def add_flow_boundaries(model, w: WaterConfig, water_table):
     """Drained faces at the water table's hydrostatic pressure rho_w GAMMA_G (table - z_face), prescribed
     inflows; an explicit-scheme flow also checks its fluid sub-steps (ConfigError above the limit)."""
     sets = model.mesh.face_sets
@@ -327,7 +329,7 @@ def base_nodes(mesh) -> np.ndarray:
     return np.nonzero(np.isclose(mesh.nodes[:, 2], mesh.nodes[:, 2].min()))[0]
 
 
-def attach_base_motion(model: Model, motion, c, resumed: bool = False):
+def attach_base_motion(model: Model, motion, c: RunConfig, resumed: bool = False):
     """Replace the fixed base by the configured base condition carrying ``motion``
     (on resume the checkpoint already holds the base reactions and fixities)."""
     mesh = model.mesh

@@ -13,7 +13,10 @@ import time
 from pathlib import Path
 
 
-from fvm.app import config, run
+from fvm.app import run
+
+
+from fvm.spec import config
 from fvm.site.column import attach_base_motion, build_model, prepare_motion
 
 REPO = Path(__file__).resolve().parents[2]

@@ -95,7 +95,7 @@ def dem_column_throughput(zones: int = 10, workers: int = 2, n: int = 300, scale
     Packings come from the cache."""
     import tempfile
 
-    from fvm.app import config as fcfg
+    from fvm.spec import config as fcfg
     from fvm.site.column import build_model
 
     with tempfile.TemporaryDirectory() as d:

@@ -354,7 +354,7 @@ def shaking_factor(shaking: dict, fit: dict) -> dict:
 
 def default_column_keys() -> list[str]:
     """The cache keys of the default DEM column's ten packings, zone 0 (bottom) first."""
-    from fvm.app import config
+    from fvm.spec import config
     from fvm.core.hydro import geostatic
     from fvm.site.column import build_mesh
     from rev_yade.engine import RevEngine, initial_void_ratio

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from fvm.app import config as cfgmod  # noqa: E402
+from fvm.spec import config as cfgmod  # noqa: E402
 from fvm.site.column import build_model  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]

@@ -32,9 +32,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from fvm.app import config as cfgmod  # noqa: E402
+from fvm.spec import config as cfgmod  # noqa: E402
 from fvm.core.damping import RayleighDamping  # noqa: E402
-from fvm.io.data import root  # noqa: E402
+from fvm.spec.data import root  # noqa: E402
 from fvm.material.elastic import LinearElastic  # noqa: E402
 from fvm.site.column import prepare_motion  # noqa: E402
 from peers import opensees_dm04_column as oc  # noqa: E402

@@ -20,7 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fvm.app import config, run
+from fvm.app import run
+
+from fvm.spec import config
 from fvm.io.plots import pyplot, save_figure
 from fvm.material.measures import mean_stress
 from fvm.site.column import attach_base_motion, build_model, prepare_motion

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fvm.app import config
+from fvm.spec import config
 from fvm.site.column import build_model
 
 REPO = Path(__file__).resolve().parents[2]

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fvm.io.data import root
+from fvm.spec.data import root
 from fvm.io.plots import pyplot, save_figure
 from fvm.lab.consolidation import consolidate
 from fvm.lab.mandel import mandel

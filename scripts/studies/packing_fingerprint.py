@@ -6,7 +6,7 @@
 import json
 import sys
 
-from fvm.io import data
+from fvm.spec import data
 from rev_yade.fingerprint import REFERENCE, prepare_case
 
 

@@ -35,7 +35,7 @@ def column_history(run_dir: pathlib.Path) -> dict:
 
 
 def job(run_dir, zone, n, scale, recipe, seed, boundary):
-    from fvm.app import config as cfgmod
+    from fvm.spec import config as cfgmod
     from rev_yade.config import RevConfig
     from rev_yade.engine import initial_void_ratio
     from rev_yade.packing import load_or_prepare
