@@ -71,7 +71,7 @@ SCHEMES = [("implicit", None), ("explicit", None), ("implicit", 0)]   # (scheme,
 
 def _fluid_step(flow, dt, gravity):
     """One fluid step with the skeleton held (zero strain rate)."""
-    flow.flow(dt, gravity, np.zeros((flow.n_zones, 3, 3)))
+    flow.update(dt, gravity, np.zeros((flow.n_zones, 3, 3)))
 
 
 @pytest.mark.parametrize("scheme, band", SCHEMES)

@@ -1,9 +1,11 @@
-"""Boundary conditions, each a named object that applies itself to a :class:`fvm.core.model.Model`.
+"""Boundary conditions, each a named object that applies itself to a :class:`fvm.core.model.Model`
+(the contract: :class:`fvm.core.protocol.Condition`).
 
-``apply(model)`` registers a condition once: fixities, constant forces, ties and dashpots go into
-the model's arrays; conditions with a time history join ``model.force_conditions`` (their
-``add_force(external, time)`` runs at the start of every step) or ``model.velocity_conditions``
-(their ``impose(v_new, v_old, time, dt)`` runs after the velocity update).
+``apply(model)`` registers a condition once through the model's boundary methods: fixities
+(``fix``, ``release``), ties (``tie_nodes``), dashpots (``add_dashpot``), constant forces
+(``add_load``); conditions with a time history join the step through ``add_history``: a
+``ForceHistory`` (``add_force(external, time)`` at the start of every step) or a
+``VelocityHistory`` (``impose(v_new, v_old, time, dt)`` after the velocity update).
 Directions are 0, 1, 2 (x, y, z) or letters. Velocities in m/s, stresses in Pa (pressure
 compression positive), forces in N.
 """
@@ -61,8 +63,7 @@ class Fixed:
     directions: tuple = ("x", "y", "z")
 
     def apply(self, model):
-        for d in self.directions:
-            model.fixed[self.nodes, axis_index(d)] = True
+        model.fix(self.nodes, [axis_index(d) for d in self.directions])
 
 
 @dataclass
@@ -76,7 +77,7 @@ class NodalHistory:
         self.nodes, self.axis = np.asarray(self.nodes), axis_index(self.direction)
 
     def apply(self, model):
-        model.velocity_conditions.append(self)
+        model.add_history(self)
 
 
 @dataclass
@@ -108,7 +109,7 @@ class Pressure:
 
     def apply(self, model):
         p = np.broadcast_to(np.asarray(self.pressure, float), (len(self.faces),))
-        model.external_force -= lumped_face_vectors(model.x, self.faces, model.x.mean(0), p)
+        model.add_load(-lumped_face_vectors(model.x, self.faces, model.x.mean(0), p))
 
 
 @dataclass
@@ -121,8 +122,7 @@ class Tied:
     def apply(self, model):
         axes = [axis_index(a) for a in self.axes]
         for g in self.groups:
-            g = np.asarray(g)
-            model.tie[np.ix_(g, axes)] = model.tie[g[0], axes]
+            model.tie_nodes(np.asarray(g), axes)
 
 
 @dataclass
@@ -144,16 +144,28 @@ class CompliantBase:
         normal_axis = int(np.argmax(np.abs(area_vec).sum(0)))
         for d in range(3):
             c = self.density * (self.vp if d == normal_axis else self.vs)
-            model.dashpot[:, d] += c * area
+            model.add_dashpot(d, c * area)
         if self.outcrop_velocity is not None:
             self.axis = axis_index(self.direction)
             c = self.density * (self.vp if self.axis == normal_axis else self.vs)
             self.loaded_nodes = np.nonzero(area > 0)[0]
             self.coefficient = c * area[self.loaded_nodes]   # rho c A per node (N s/m)
-            model.force_conditions.append(self)
+            model.add_history(self)
 
     def add_force(self, external, time):
         external[self.loaded_nodes, self.axis] += self.coefficient * self.outcrop_velocity(time)
+
+
+@dataclass
+class Reactions:
+    """Free ``nodes`` and hold them by the reactions they carry now, as constant forces (N): a fixed
+    base's static reactions, kept when a compliant base replaces it."""
+    nodes: np.ndarray
+
+    def apply(self, model):
+        reaction = -(model.internal_force + model.mass[:, None] * model.gravity + model.external_force)
+        model.add_load(reaction[self.nodes], self.nodes)
+        model.release(self.nodes)
 
 
 def column_levels(mesh) -> list[np.ndarray]:

@@ -1,4 +1,5 @@
-"""Damping for the explicit scheme: local (Cundall) for static equilibrium, Rayleigh for dynamics."""
+"""Damping for the explicit scheme: local (Cundall) for static equilibrium, Rayleigh for dynamics
+(each a :class:`fvm.core.protocol.Damping`: ``coefficients()``)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -15,6 +16,10 @@ class LocalDamping:
     def __post_init__(self):
         if not 0.0 <= self.coefficient < 1.0:
             raise ValueError(f"damping: local coefficient must be in [0, 1), got {self.coefficient}")
+
+    def coefficients(self) -> tuple[float, float, float]:
+        """(local coefficient, a0 = 0, a1 = 0)."""
+        return self.coefficient, 0.0, 0.0
 
 
 @dataclass
@@ -41,3 +46,7 @@ class RayleighDamping:
     @property
     def stiffness_coefficient(self) -> float:
         return self.ratio / (2 * np.pi * self.frequency)
+
+    def coefficients(self) -> tuple[float, float, float]:
+        """(local = 0, mass-proportional a0 in 1/s, stiffness-proportional a1 in s)."""
+        return 0.0, self.mass_coefficient, self.stiffness_coefficient

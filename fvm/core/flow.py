@@ -271,7 +271,7 @@ class Flow(Undrained):
                 f"(the limit grows as dx^2), a lower [water] biot_modulus or permeability")
         return n
 
-    def flow(self, dt: float, gravity, strain_rate=None) -> bool:
+    def update(self, dt: float, gravity, strain_rate=None) -> bool:
         """The pore pressure over the mechanical step ``dt`` (s), in place. Implicit scheme with the
         zone ``strain_rate`` [nz,3,3] (1/s): the Darcy and the undrained terms in one backward-Euler
         step; returns True (the host then skips its own undrained increment). Explicit scheme, no

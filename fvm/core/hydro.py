@@ -12,7 +12,8 @@ WATER_DENSITY = 1000.0   # kg/m3
 
 class Undrained:
     """Biot modulus M (Pa) and Biot coefficient alpha (-) per zone; M = 0 marks dry zones. The host
-    updates ``pore_pressure`` in :func:`fvm.core.kernels.total_stress`; ``active = False`` holds it."""
+    updates ``pore_pressure`` in :func:`fvm.core.kernels.total_stress`; ``active = False`` holds it
+    (a :class:`fvm.core.protocol.PorePressure`)."""
 
     def __init__(self, biot_modulus, biot_coefficient=1.0):
         self.biot_modulus = np.atleast_1d(np.asarray(biot_modulus, float))
@@ -29,6 +30,10 @@ class Undrained:
         self.pore_pressure = np.array(pore_pressure, float)
         self.biot_modulus = np.broadcast_to(self.biot_modulus, (n,)).copy()
         self.biot_coefficient = np.broadcast_to(self.biot_coefficient, (n,)).copy()
+
+    def update(self, dt: float, gravity, strain_rate) -> bool:
+        """Nothing beyond the host's undrained increment: False."""
+        return False
 
     def extra_p_modulus(self) -> np.ndarray:
         """alpha^2 M (Pa), added to K + 4G/3 for the P-wave speed and the time step."""

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.boundary import (CompliantBase, Fixed, PrescribedAcceleration, PrescribedVelocity, Pressure, Tied,
-                             column_levels)
+from ..core.boundary import (CompliantBase, Fixed, PrescribedAcceleration, PrescribedVelocity, Pressure, Reactions,
+                             Tied, column_levels)
 from ..core.damping import LocalDamping, RayleighDamping
 from ..core.flow import GAMMA_G, Drained, Flow, Inflow, SubstepError
 from ..core.hydro import WATER_DENSITY, Undrained, geostatic
@@ -342,9 +342,7 @@ def attach_base_motion(model: Model, motion, c: RunConfig, resumed: bool = False
         return
     # compliant: keep the static reactions as forces, free the base, add dashpots + outcrop stress
     if not resumed:
-        reaction = -(model.internal_force + model.mass[:, None] * model.gravity + model.external_force)
-        model.external_force[base] += reaction[base]
-        model.fixed[base] = False
+        model.add(Reactions(base))
     b = c.boundary
     model.add(CompliantBase(mesh.face_sets["zmin"], b.rock_density, b.rock_vp, b.rock_vs,
                             c.motion.direction, motion.history("velocity")))

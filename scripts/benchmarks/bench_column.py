@@ -41,7 +41,7 @@ def p2psand_column(config_path, overrides=()):
     out = {"build_s": t1 - t0, "equilibrium_s": t2 - t1, "shaking_s": t3 - t2, "total_s": t3 - t0,
            "steps": n, "dt_s": model.dt, "record_duration_s": motion.duration,
            "steps_per_s": n / (t3 - t2)}
-    if getattr(model.hydro, "flow", None) is not None:
+    if getattr(model.hydro, "scheme", None) is not None:   # a Flow
         out["fluid_scheme"] = model.hydro.scheme
         out["dt_over_diffusion_limit"] = model.dt / model.hydro.diffusion_limit()
     return out
