@@ -49,7 +49,7 @@ def test_mandel_problem():
 def test_mandel_sees_the_lateral_strain_in_the_coupling(monkeypatch):
     """A flow whose undrained term keeps the vertical strain rate only (tr D -> D_zz) passes
     Terzaghi's 1-D test unchanged, and fails Mandel's by far."""
-    step = Flow.flow
+    step = Flow.update
 
     def vertical_only(self, dt, gravity, strain_rate=None):
         if strain_rate is not None:
@@ -58,6 +58,6 @@ def test_mandel_sees_the_lateral_strain_in_the_coupling(monkeypatch):
             strain_rate = vertical
         return step(self, dt, gravity, strain_rate)
 
-    monkeypatch.setattr(Flow, "flow", vertical_only)
+    monkeypatch.setattr(Flow, "update", vertical_only)
     err = _errors(mandel(young=E, poisson=NU, biot_modulus=M, permeability=K, load=LOAD))
     assert err[1:].max() > 0.1, err

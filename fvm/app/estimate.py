@@ -84,11 +84,8 @@ def estimate(config_path, cores: int, overrides=()) -> dict:
         eq_how = "run here"
     else:
         eq_steps, eq_how = EQUILIBRIUM_STEPS_AT_REST, "assumed: the first check (REVs start at their geostatic stress)"
-    model.step()   # warm (compilation)
-    t = time.perf_counter()
-    for _ in range(HOST_STEPS):
-        model.step()
-    host_step = (time.perf_counter() - t) / HOST_STEPS
+    model.run(np.inf, steps=1)   # warm (compilation)
+    host_step = model.run(np.inf, steps=HOST_STEPS) / HOST_STEPS
     n_macro = int(np.ceil(duration / dt))   # shaking starts at t = 0 (equilibrium keeps the time)
     every = c.checkpoint_every or checkpoint.derive_every(model, c.checkpoint_minutes, c.output_interval)
     record_every = max(1, int(round(c.output_interval / dt)))

@@ -31,12 +31,16 @@ def oedometer(n_zones, height, young, poisson, biot_modulus, permeability, densi
 
 
 def settle(model, ratio=1e-8, max_steps=40_000):
-    """Step until the unbalanced-force ratio is below ``ratio`` (RuntimeError after ``max_steps``)."""
-    for _ in range(max_steps // 100):
-        model.run(np.inf, steps=100)
-        if model.unbalanced_force_ratio() < ratio:
-            return
-    raise RuntimeError(f"consolidation: no equilibrium, ratio {model.unbalanced_force_ratio():.2e}")
+    """Step until the unbalanced-force ratio, checked every 100 steps, is below ``ratio``
+    (RuntimeError after ``max_steps``)."""
+    first = model.n_steps
+
+    def balanced(m) -> bool:
+        return (m.n_steps - first) % 100 == 0 and m.unbalanced_force_ratio() < ratio
+
+    model.run(np.inf, steps=max_steps // 100 * 100, stop=balanced)
+    if not balanced(model):
+        raise RuntimeError(f"consolidation: no equilibrium, ratio {model.unbalanced_force_ratio():.2e}")
 
 
 def consolidate(n_zones, height=10.0, young=50e6, poisson=0.3, biot_modulus=1e8, permeability=1.5e-3,

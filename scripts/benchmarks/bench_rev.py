@@ -107,11 +107,8 @@ def dem_column_throughput(zones: int = 10, workers: int = 2, n: int = 300, scale
         m = build_model(c)
     pool = m.material
     try:
-        m.step()
-        t = time.perf_counter()
-        for _ in range(macro):
-            m.step()
-        wall = time.perf_counter() - t
+        m.run(np.inf, steps=1)   # warm
+        wall = m.run(np.inf, steps=macro)
         nsub = np.asarray(pool.diagnostics()["n_sub"], int)
         st = pool.state()
         cfg = pool.cfg
