@@ -25,6 +25,10 @@ EQUILIBRIUM_MAX_STEPS = 200_000
 
 
 class Model:
+    """The host: ``mesh``, ``material`` (fvm.material.protocol), zone ``density`` (kg/m3), ``gravity``
+    (m/s2), an optional pore-pressure model ``hydro`` and ``damping`` (fvm.core.protocol); boundary
+    conditions through :meth:`add`; a macro step runs :attr:`STAGES`."""
+
     STAGES = ("kinematics", "material", "pore_pressure", "forces", "integrate", "conditions", "positions")
 
     def __init__(self, mesh: Mesh, material: Material, density, gravity=(0.0, 0.0, -9.81),
