@@ -168,7 +168,8 @@ class Model:
         update did it, or the model is held), and the total stress s' - alpha p I + a1 (K tr D I + 2G dev D)."""
         hydro, dt, D = self.hydro, self.dt, self._strain_rate
         bulk, shear = self._moduli
-        visc = damping_coefficients(self.damping)[2]
+        self._damping_now = damping_coefficients(self.damping)   # this step's (local, a0, a1), integrate's too
+        visc = self._damping_now[2]
         coupled = False   # True: the model did the undrained increment too (fvm.core.flow, implicit)
         if hydro is not None and hydro.active:
             coupled = hydro.update(dt, self.gravity, D)   # k = 0: False, the undrained update below bit for bit
@@ -202,7 +203,7 @@ class Model:
     def _stage_integrate(self):
         """v(t + dt/2) = v(t - dt/2) + dt (F + external + m g - dashpots - damping) / m on the free DOFs,
         tied groups as one (fvm.core.kernels.advance)."""
-        local, mass_damping, _ = damping_coefficients(self.damping)
+        local, mass_damping, _ = self._damping_now
         mass, dashpot = (self._tied_mass, self._tied_dashpot) if self._has_ties else (self._mass3, self.dashpot)
         self._v_new = kernels.advance(self.v, self.internal_force, self._external, self.mass, mass, self.gravity,
                                       dashpot, self.fixed, self.tie, self._has_ties, local, mass_damping, self.dt)
