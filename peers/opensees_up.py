@@ -220,7 +220,7 @@ frequency = {frequency}
 
 
 def host_vertical_shaking(config) -> UpResult:
-    """Run the host's column of a parsed config (``fvm.app.config.RunConfig``): geostatic
+    """Run the host's column of a parsed config (``fvm.spec.sections.RunConfig``): geostatic
     equilibrium, then the motion; returns the surface acceleration (absolute, vertical) and the
     zone excess pore pressures (at the zone depths) at every step's stress time."""
     from fvm.site.column import attach_base_motion, build_model, prepare_motion

@@ -1,1 +1,2 @@
-"""Files in and out: the data root, results.h5, ParaView files, figures and the comparison report."""
+"""Files out: results.h5, ParaView files, figures and the comparison report (the data root of the
+inputs: fvm.spec.data)."""
