@@ -1,2 +1,2 @@
-"""Files out: results.h5, ParaView files, figures and the comparison report (the data root of the
-inputs: fvm.spec.data)."""
+"""A run's files: results.h5 (written and read back), ParaView files, figures, the comparison report,
+digests (the data root of the inputs: fvm.spec.data)."""
