@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fvm.app import config as cfgmod
+from fvm.spec import config as cfgmod
 from fvm.core.damping import RayleighDamping
-from fvm.io.data import root
+from fvm.spec.data import root
 from fvm.io.plots import pyplot
 from fvm.material.elastic import LinearElastic
 from fvm.site.column import prepare_motion

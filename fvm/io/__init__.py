@@ -1,1 +1,2 @@
-"""Files in and out: the data root, results.h5, ParaView files, figures and the comparison report."""
+"""A run's files: results.h5 (written and read back), ParaView files, figures, the comparison report,
+digests (the data root of the inputs: fvm.spec.data)."""

@@ -95,7 +95,7 @@ def dem_column_throughput(zones: int = 10, workers: int = 2, n: int = 300, scale
     Packings come from the cache."""
     import tempfile
 
-    from fvm.app import config as fcfg
+    from fvm.spec import config as fcfg
     from fvm.site.column import build_model
 
     with tempfile.TemporaryDirectory() as d:
@@ -107,11 +107,8 @@ def dem_column_throughput(zones: int = 10, workers: int = 2, n: int = 300, scale
         m = build_model(c)
     pool = m.material
     try:
-        m.step()
-        t = time.perf_counter()
-        for _ in range(macro):
-            m.step()
-        wall = time.perf_counter() - t
+        m.run(np.inf, steps=1)   # warm
+        wall = m.run(np.inf, steps=macro)
         nsub = np.asarray(pool.diagnostics()["n_sub"], int)
         st = pool.state()
         cfg = pool.cfg
