@@ -59,16 +59,16 @@ def main(argv=None) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(new, indent=1, sort_keys=True))
         print(f"{sum(len(s) for s in new.values())} datasets of {len(new)} files -> {args.json}")
-    elif not args.against:
-        for path, sums in new.items():
-            for name, h in sorted(sums.items()):
-                print(f"{h}  {path}:{name}")
+    if not args.against:
+        if not args.json:
+            for path, sums in new.items():
+                for name, h in sorted(sums.items()):
+                    print(f"{h}  {path}:{name}")
         return 0
     diff = differences(json.loads(Path(args.against).read_text()), new)
     n = sum(len(s) for s in new.values())
     print("\n".join(diff) if diff else f"identical: {n} datasets in {len(new)} files")
     return 1 if diff else 0
-
 
 if __name__ == "__main__":
     sys.exit(main())
