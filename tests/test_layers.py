@@ -10,6 +10,10 @@ from conftest import REPO
 
 PACKAGES = ("fvm", "p2psand", "rev_yade", "peers", "studies")
 FVM_LAYERS = ("material", "core", "spec", "site", "lab", "io", "app")   # each may import the ones before it
+ENGINE_FVM = ("fvm.material",)              # the only part of fvm the engines import ...
+ENGINE_EXTRA = {"rev_yade.testing": ("fvm.lab",)}   # ... but for these
+YADE_IMPORTERS = ("rev_yade.yadeenv",)      # the others reach YADE through yadeenv.load()
+NOT_IMPORTED = ("studies",)                 # by any other package
 
 
 def module_name(path: Path) -> str:
@@ -81,10 +85,16 @@ def test_fvm_layers_import_only_the_layers_below(module):
 
 @pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith(("p2psand", "rev_yade"))))
 def test_engines_use_fvm_only_through_its_material_layer(module):
-    allowed = ("fvm.material", "fvm.lab") if module == "rev_yade.testing" else ("fvm.material",)
+    allowed = ENGINE_FVM + ENGINE_EXTRA.get(module, ())
     for target, _ in imports(module):
         if target.split(".")[0] == "fvm":
             assert target.startswith(allowed), f"{module} imports {target}"
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_yade_is_imported_only_by_yadeenv(module):
+    if module not in YADE_IMPORTERS:
+        assert not [t for t, _ in imports(module) if t.split(".")[0] == "yade"], f"{module} imports yade"
 
 
 def test_no_private_names_imported_across_modules():
@@ -93,10 +103,11 @@ def test_no_private_names_imported_across_modules():
     assert not bad, bad
 
 
-@pytest.mark.parametrize("module", sorted(m for m in MODULES if not m.startswith("studies")))
+@pytest.mark.parametrize("module", sorted(MODULES))
 def test_nothing_imports_the_studies(module):
     for target, _ in imports(module):
-        assert target.split(".")[0] != "studies", f"{module} imports {target}"
+        top = target.split(".")[0]
+        assert top not in NOT_IMPORTED or module.split(".")[0] == top, f"{module} imports {target}"
 
 
 @pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("studies")))
