@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from fvm.material import MaterialBase, check_stress, deviator
-from fvm.material.measures import relative_density, void_ratio
+from fvm.material.measures import initial_void_ratios, relative_density
 
 from . import kernel
 from .params import DM04Parameters, P2PSandParameters
@@ -73,17 +73,8 @@ class BoundingSurfaceModel(MaterialBase):
 
     def _initial_void_ratio(self, nz, Dr, e):
         pr = self.params
-        if (Dr is None) == (e is None):
-            raise ValueError("initialize: give exactly one of relative_density or void_ratio")
-        if Dr is not None:
-            Dr = np.broadcast_to(np.asarray(Dr, float), (nz,)).copy()
-            if np.any(~np.isfinite(Dr)) or np.any(Dr < 0) or np.any(Dr > 1):
-                raise ValueError(f"relative_density: must be in [0, 1], got {Dr[(Dr < 0) | (Dr > 1) | ~np.isfinite(Dr)][0]}")
-            return void_ratio(Dr, pr.e_min, pr.e_max)
-        e = np.broadcast_to(np.asarray(e, float), (nz,)).copy()
-        if np.any(~np.isfinite(e)) or np.any(e <= 0):
-            raise ValueError(f"void_ratio: must be > 0, got {e.min()}")
-        if isinstance(pr, P2PSandParameters):
+        e = initial_void_ratios(nz, Dr, e, pr.e_min, pr.e_max)
+        if Dr is None and isinstance(pr, P2PSandParameters):
             Dr = relative_density(e, pr.e_min, pr.e_max)
             if np.any(Dr < 0) or np.any(Dr > 1):
                 raise ValueError(f"void_ratio: gives relative density outside [0, 1] with e_min={pr.e_min}, "

@@ -44,10 +44,10 @@ from pathlib import Path
 
 import numpy as np
 
-from fvm.material import MaterialBase, check_stress
+from fvm.material import MaterialBase
 
 from .config import RevConfig, young_from_emod
-from .pool import NOMINAL_RATE, deal, zone_void_ratios
+from .pool import NOMINAL_RATE, zone_plan
 
 # fitted by scripts/benchmarks/bench_rev_cost.py (runs/bench/rev_cost.json; docs/cluster.md).
 # Not yet refitted after issue 24 (interactions in id order at load: a DEM step 1.2-1.3 x cheaper
@@ -183,16 +183,12 @@ class RevCost(MaterialBase):
 
     # ------------------------------------------------ the Material's start-up, without its work
     def initialize(self, stress, void_ratio=None, relative_density=None, seed=None, **zone_data):
-        from .packing import check_goal, find
-        stress = check_stress(stress, "RevCost.initialize")
-        nz = len(stress)
-        e0 = zone_void_ratios(nz, void_ratio, relative_density, "RevCost.initialize")
-        seeds = np.broadcast_to(np.asarray(self.cfg.seed if seed is None else seed, int), (nz,))
-        self.nz, self._stress = nz, stress.copy()
-        self.zones = deal(-np.trace(stress, axis1=1, axis2=2), self.n_workers)
+        from .packing import find
+        plan = zone_plan(self.cfg, stress, void_ratio, relative_density, seed, self.n_workers, "RevCost.initialize")
+        e0, seeds, nz = plan.e0, plan.seeds, len(plan.stress)
+        self.nz, self._stress, self.zones = nz, plan.stress.copy(), plan.zones
         self.rows = []
-        for z in range(nz):
-            goal = check_goal(self.cfg, stress[z])
+        for z, goal in enumerate(plan.goals):
             p = float(-np.trace(goal) / 3)
             key = self.cfg.packing_key(goal, float(e0[z]), int(seeds[z]))
             found = find(self.cfg, key)

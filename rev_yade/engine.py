@@ -18,7 +18,7 @@ import shutil
 
 import numpy as np
 
-from fvm.material.measures import E_MAX, E_MIN, void_ratio
+from fvm.material.measures import E_MAX, E_MIN, initial_void_ratios
 from fvm.material.schema import ConfigError, Table, validate_density
 
 from .config import RevConfig
@@ -164,7 +164,6 @@ class RevEngine:
 
 def initial_void_ratio(table) -> float:
     """The REVs' void ratio from a [material] table: void_ratio, or e_max - Dr (e_max - e_min)."""
-    if "void_ratio" in table:
-        return float(table["void_ratio"])
     lim = {k: float(table.get(k, v)) for k, v in LIMIT_KEYS.items()}
-    return float(void_ratio(float(table["relative_density"]), **lim))
+    return float(initial_void_ratios(1, table.get("relative_density"), table.get("void_ratio"), **lim,
+                                     who="[material]")[0])

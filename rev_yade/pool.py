@@ -9,17 +9,17 @@ requests reach them are `rev_yade.workers` (backends 'local', 'mpi', 'inline').
 from __future__ import annotations
 
 import time
+from typing import NamedTuple
 
 import numpy as np
 
 from fvm.material import MaterialBase, check_stress
-from fvm.material.measures import void_ratio as void_ratio_of
+from fvm.material.measures import initial_void_ratios
 
 from .config import RevConfig
 from .workers.group import WorkerError, WorkerGroup, WorkerLost
-from .workers.messages import (Close, Initialize, Microstructure, Probe, RestoreState, SaveState, Snapshot, Step,
-                               ZoneStart)
-from .workers.worker import DIAG_KEYS, MICRO_KEYS
+from .workers.messages import (DIAG_KEYS, MICRO_KEYS, Close, Initialize, Microstructure, Probe, RestoreState, SaveState,
+                               Snapshot, Step, ZoneStart)
 
 __all__ = ["Pool", "WorkerError", "WorkerLost", "deal"]
 
@@ -29,17 +29,31 @@ CLOSE_TIMEOUT = 5.0       # s the workers get to answer Close and exit
 RECORDED = ("inertial_number", "porosity", "coordination", "kinetic_energy", "n_sub")   # diagnostics()
 
 
-def zone_void_ratios(nz: int, void_ratio, relative_density, who: str) -> np.ndarray:
-    """[nz] initial void ratios from ``void_ratio`` (scalar or [nz]) or ``relative_density`` (on the
-    paper's e_min 0.6 / e_max 1.0); ValueError naming ``who`` if neither is given or one is <= 0."""
-    if void_ratio is None:
-        if relative_density is None:
-            raise ValueError(f"{who}: give void_ratio or relative_density")
-        void_ratio = void_ratio_of(relative_density)
-    e0 = np.broadcast_to(np.asarray(void_ratio, float), (nz,))
-    if np.any(~np.isfinite(e0)) or np.any(e0 <= 0):
-        raise ValueError(f"{who}: void_ratio must be > 0, got {e0}")
-    return e0
+class ZonePlan(NamedTuple):
+    """What ``initialize`` settles before any worker works: the zones' stress [nz,3,3], packing goals,
+    e0 and seeds [nz], and each worker's zones (`deal`)."""
+    stress: np.ndarray
+    goals: list
+    e0: np.ndarray
+    seeds: np.ndarray
+    zones: list
+
+
+def zone_plan(cfg: RevConfig, stress, void_ratio, relative_density, seed, n_workers: int, who: str) -> ZonePlan:
+    """The pool's checks of its initial state and its deal of the zones (ValueError naming ``who``)."""
+    from .packing import check_goal
+
+    stress = check_stress(stress, who)
+    nz = len(stress)
+    e0 = initial_void_ratios(nz, relative_density, void_ratio, who=who)
+    goals = []
+    for z in range(nz):
+        try:
+            goals.append(check_goal(cfg, stress[z]))
+        except ValueError as err:
+            raise ValueError(f"{who}: zone {z}: {err}") from None
+    seeds = np.broadcast_to(np.asarray(cfg.seed if seed is None else seed, int), (nz,))
+    return ZonePlan(stress, goals, e0, seeds, deal(-np.trace(stress, axis1=1, axis2=2), n_workers))
 
 
 def deal(cost: np.ndarray, n_workers: int) -> list[np.ndarray]:
@@ -105,21 +119,12 @@ class Pool(MaterialBase):
     # ------------------------------------------------------------ Material protocol
     def initialize(self, stress: np.ndarray, void_ratio=None, relative_density=None, seed=None, **zone_data):
         """Prepare (or load from the cache) each zone's packing at its stress [nz,3,3] (Pa,
-        tension-positive) and void ratio (scalar or [nz]; or relative_density with e_min 0.6,
+        tension-positive) and one of void_ratio or relative_density (scalar or [nz]; Dr on e_min 0.6,
         e_max 1.0). Other zone data are ignored."""
-        from .packing import check_goal
-
-        stress = check_stress(stress, "Pool.initialize")
-        nz = len(stress)
-        e0 = zone_void_ratios(nz, void_ratio, relative_density, "Pool.initialize")
-        for z in range(nz):
-            try:
-                check_goal(self.cfg, stress[z])
-            except ValueError as err:
-                raise ValueError(f"Pool.initialize: zone {z}: {err}") from None
-        seeds = np.broadcast_to(np.asarray(self.cfg.seed if seed is None else seed, int), (nz,))
+        plan = zone_plan(self.cfg, stress, void_ratio, relative_density, seed, self.n_workers, "Pool.initialize")
+        stress, e0, seeds, nz = plan.stress, plan.e0, plan.seeds, len(plan.stress)
         self.nz, self._micro = nz, False
-        self.zones = deal(-np.trace(stress, axis1=1, axis2=2), self.n_workers)
+        self.zones = plan.zones
         self._zone_seconds = np.zeros(nz)
         self._step_calls, self._step_wall = 0, 0.0
         replies = self._call(lambda w: Initialize([ZoneStart(int(z), stress[z], float(e0[z]), int(seeds[z]))

@@ -86,3 +86,21 @@ def relative_density(void_ratio, e_min: float = E_MIN, e_max: float = E_MAX):
 
 def void_ratio(relative_density, e_min: float = E_MIN, e_max: float = E_MAX):
     return e_max - np.asarray(relative_density, float) * (e_max - e_min)
+
+
+def initial_void_ratios(nz: int, relative_density=None, void_ratio=None, e_min: float = E_MIN, e_max: float = E_MAX,
+                        who: str = "initialize") -> np.ndarray:
+    """[nz] initial void ratios from exactly one of ``relative_density`` (in [0, 1], on ``e_min`` /
+    ``e_max``) or ``void_ratio`` (> 0), each a scalar or [nz]; a ValueError naming ``who`` else."""
+    if (relative_density is None) == (void_ratio is None):
+        raise ValueError(f"{who}: give exactly one of relative_density or void_ratio")
+    if relative_density is not None:
+        dr = np.broadcast_to(np.asarray(relative_density, float), (nz,)).copy()
+        bad = ~np.isfinite(dr) | (dr < 0) | (dr > 1)
+        if np.any(bad):
+            raise ValueError(f"{who}: relative_density must be in [0, 1], got {dr[bad][0]}")
+        return e_max - dr * (e_max - e_min)   # void_ratio(dr, e_min, e_max)
+    e = np.broadcast_to(np.asarray(void_ratio, float), (nz,)).copy()
+    if np.any(~np.isfinite(e)) or np.any(e <= 0):
+        raise ValueError(f"{who}: void_ratio must be > 0, got {e.min()}")
+    return e

@@ -10,6 +10,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# The per-zone arrays of a Step reply (DIAG_KEYS) and of a Microstructure reply (MICRO_KEYS: Rev.microstructure,
+# docs/microstructure.md).
+DIAG_KEYS = ("stress", "stress_contact", "stress_boundary", "stress_inertial", "porosity",
+             "coordination", "kinetic_energy", "inertial_number", "n_sub", "volume", "time")
+MICRO_KEYS = ("coordination_mechanical", "rattler_fraction", "fabric", "fabric_anisotropy", "fabric_weighted",
+              "fabric_weighted_anisotropy", "sliding_fraction", "rolling_fraction", "normal_force_mean",
+              "normal_force_p90", "energy_elastic", "work_input", "dissipation_friction", "dissipation_rolling",
+              "dissipation_damping")
+
 
 @dataclass(frozen=True)
 class Configure:

@@ -14,15 +14,8 @@ import traceback
 import numpy as np
 
 from ..config import RevConfig
-from .messages import (Close, Configure, Initialize, Microstructure, Probe, Reply, RestoreState, SaveState, Snapshot,
-                       Step)
-
-DIAG_KEYS = ("stress", "stress_contact", "stress_boundary", "stress_inertial", "porosity",
-             "coordination", "kinetic_energy", "inertial_number", "n_sub", "volume", "time")
-MICRO_KEYS = ("coordination_mechanical", "rattler_fraction", "fabric", "fabric_anisotropy", "fabric_weighted",
-              "fabric_weighted_anisotropy", "sliding_fraction", "rolling_fraction", "normal_force_mean",
-              "normal_force_p90", "energy_elastic", "work_input", "dissipation_friction", "dissipation_rolling",
-              "dissipation_damping")   # Rev.microstructure (docs/microstructure.md)
+from .messages import (DIAG_KEYS, MICRO_KEYS, Close, Configure, Initialize, Microstructure, Probe, Reply, RestoreState,
+                       SaveState, Snapshot, Step)
 
 
 def _progress(line: str) -> None:
