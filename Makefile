@@ -1,6 +1,6 @@
 # Two entry points (README): `make run` and `make test`. Both bootstrap everything idempotently.
 # Overridable: PYTHON (the interpreter the venv is made from; YADE's Python modules are built for
-# Debian's python3.11) and YADE_PY (folder of YADE's Python modules, read by rev_yade.yadeenv).
+# Debian's python3.11) and YADE_PY (folder of YADE's Python modules, read by rev_yade.dem.yadeenv).
 SHELL := /bin/bash
 PYTHON ?= /usr/bin/python3.11
 VENV := .venv

@@ -183,7 +183,7 @@ class RevCost(MaterialBase):
 
     # ------------------------------------------------ the Material's start-up, without its work
     def initialize(self, stress, void_ratio=None, relative_density=None, seed=None, **zone_data):
-        from .packing import find
+        from .dem.packing import find
         plan = zone_plan(self.cfg, stress, void_ratio, relative_density, seed, self.n_workers, "RevCost.initialize")
         e0, seeds, nz = plan.e0, plan.seeds, len(plan.stress)
         self.nz, self._stress, self.zones = nz, plan.stress.copy(), plan.zones
@@ -206,7 +206,7 @@ class RevCost(MaterialBase):
         """dt_crit, coordination and affine moduli of a cached packing (YADE loads its bytes here),
         as the worker's `Rev` has them after its load; with ``sample``, its CPU seconds per DEM step
         timed here (`sample_step_seconds`) replace the law's."""
-        from .scene import Rev
+        from .dem.scene import Rev
         rev = Rev.from_bytes(self.cfg, data, damping=self.cfg.damping)
         k, g = rev.moduli()   # what the pool reports (walls: boosted)
         out = dict(dt_crit=float(rev.meta["dt_crit"]), coordination=float(rev.measure()["coordination"]),

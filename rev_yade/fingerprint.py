@@ -28,7 +28,7 @@ CASE = dict(config=dict(n_particles=100, model=1, scale=10.0, seed=7), e0=0.70,
 def fingerprint(rev) -> dict:
     """The search's trials (mu_c, e), the final e and stress (Pa, diagonal), and a sha256 of every
     sphere's unwrapped centre and radius (float64 bytes) straight from YADE."""
-    from . import yadeenv
+    from .dem import yadeenv
     rev.activate()
     O = yadeenv.load().O
     spheres = np.array([[*O.bodies[i].state.pos, O.bodies[i].shape.radius] for i in rev.sphere_ids.tolist()])
@@ -38,7 +38,7 @@ def fingerprint(rev) -> dict:
 
 def prepare_case() -> dict:
     """Prepare the reference case in an empty cache -> {cache_version, case, fingerprint}."""
-    from .packing import load_or_prepare
+    from .dem.packing import load_or_prepare
     with tempfile.TemporaryDirectory() as cache:
         cfg = RevConfig(**CASE["config"], cache_dir=cache)
         rev, loaded = load_or_prepare(cfg, np.array(CASE["goal"]), CASE["e0"], cfg.seed)

@@ -41,7 +41,7 @@ class ZonePlan(NamedTuple):
 
 def zone_plan(cfg: RevConfig, stress, void_ratio, relative_density, seed, n_workers: int, who: str) -> ZonePlan:
     """The pool's checks of its initial state and its deal of the zones (ValueError naming ``who``)."""
-    from .packing import check_goal
+    from .dem.packing import check_goal
 
     stress = check_stress(stress, who)
     nz = len(stress)
@@ -136,7 +136,7 @@ class Pool(MaterialBase):
         self._stress = g["stress"].copy()
 
     def provenance(self) -> list[dict]:
-        """Each zone's packing (rev_yade.packing.identity): key, e, stress reached, coordination, mu_c."""
+        """Each zone's packing (rev_yade.dem.packing.identity): key, e, stress reached, coordination, mu_c."""
         return [dict(zone=int(m["zone"]), **m["identity"]) for m in self.packing_info]
 
     def _step(self, strain_rate: np.ndarray, dt: float, spin: np.ndarray | None) -> np.ndarray:

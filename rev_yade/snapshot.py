@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import yadeenv
-from .structure import SLIDING_TOL, contact_table, sphere_pairs
+from .dem import yadeenv
+from .dem.structure import SLIDING_TOL, contact_table, sphere_pairs
 
 SCENE_SUFFIX = ".yade.gz"
 _XYZ = operator.itemgetter(0, 1, 2)

@@ -25,7 +25,7 @@ def test_config(boundary: str = "periodic", **kw) -> RevConfig:
 
 def packing(boundary="periodic", stress=ISO, e0=TEST_E0, **kw):
     """(Rev, loaded?) from the default cache, prepared if missing; kw: RevConfig fields (seed too)."""
-    from .packing import load_or_prepare
+    from .dem.packing import load_or_prepare
     cfg = test_config(boundary, **kw)
     return load_or_prepare(cfg, stress, e0, cfg.seed)
 

@@ -1,4 +1,4 @@
-"""Ship prepared packings with the code (data/packings/, read by rev_yade.packing.find after the cache).
+"""Ship prepared packings with the code (data/packings/, read by rev_yade.dem.packing.find after the cache).
 
 A new user's `make run` and `make test` then load the default column's and the test suite's
 packings instead of preparing them (minutes each). Made from a cache the suite and the main job
@@ -27,7 +27,7 @@ from rev_yade.config import RevConfig
 
 HEADER = """# Packings shipped with the code
 
-Read by `rev_yade.packing.find` after the cache (and copied into it). Each was prepared from an
+Read by `rev_yade.dem.packing.find` after the cache (and copied into it). Each was prepared from an
 empty cache by the commit named (`+dirty`: with uncommitted changes that did not touch the
 preparation; the reference packing of `tests/test_packing_fingerprint.py` pins it), with the command
 of `scripts/ship_packings.py`;
@@ -81,9 +81,9 @@ def main(argv=None):
 
 
 def _identity(scene: pathlib.Path, meta: dict) -> dict:
-    """The packing's identity (rev_yade.packing.identity), YADE loading it here."""
-    from rev_yade.packing import identity
-    from rev_yade.scene import Rev
+    """The packing's identity (rev_yade.dem.packing.identity), YADE loading it here."""
+    from rev_yade.dem.packing import identity
+    from rev_yade.dem.scene import Rev
     cfg = RevConfig(**{k: v for k, v in meta["config"].items() if k != "cache_dir"})
     return identity(Rev.from_bytes(cfg, scene.read_bytes()), scene.stem)
 

@@ -2,7 +2,7 @@
 states (issue 23, item 1): zones 1, 5 and 10 of configs/column_default_dem.toml (sigma'_v 88.5, 51.3
 and 4.66 kPa, K0 0.5), to |eps_a| 5 % at inertial number ~1e-3, per N, size, recipe, boundary, seed.
 
-Each row: the packing's identity and fabric (rev_yade.structure.fabric), and per direction p'/p'0 at
+Each row: the packing's identity and fabric (rev_yade.dem.structure.fabric), and per direction p'/p'0 at
 its minimum, at |eps_a| 1 % and 5 %, the stress ratio q/p' at phase transformation (the p' minimum,
 if p' rises after it), and the response: 'dilative' (p' never below 0.9 p'0 and above p'0 at 5 %),
 'flow' (p' below 0.1 p'0 at some point), else 'contractive-dilative'.
@@ -56,8 +56,8 @@ def _ratio(v, p0):
 def job(n, model, scale, recipe, boundary, seed, zone, e0, inertial, damping, preshear=0, max_strain=0.05):
     from rev_yade import Pool
     from rev_yade.config import RevConfig
-    from rev_yade.packing import load_or_prepare
-    from rev_yade.structure import fabric
+    from rev_yade.dem.packing import load_or_prepare
+    from rev_yade.dem.structure import fabric
     t0 = time.time()
     cfg = RevConfig(n_particles=n, model=model, scale=scale, seed=seed, compaction=recipe, boundary=boundary,
                     damping=damping, preshear=preshear)
@@ -86,9 +86,9 @@ def job(n, model, scale, recipe, boundary, seed, zone, e0, inertial, damping, pr
 def packing_fabric(row) -> dict:
     """The fabric of a row's packing, loaded from the cache by its key."""
     from rev_yade.config import RevConfig
-    from rev_yade.packing import find
-    from rev_yade.scene import Rev
-    from rev_yade.structure import fabric
+    from rev_yade.dem.packing import find
+    from rev_yade.dem.scene import Rev
+    from rev_yade.dem.structure import fabric
     cfg = RevConfig(n_particles=row["n"], model=row["model"], scale=row["scale"], seed=row["seed"],
                     compaction=row["recipe"], boundary=row["boundary"], damping=row["damping"],
                     preshear=row.get("preshear", 0))

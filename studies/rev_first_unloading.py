@@ -25,9 +25,9 @@ from fvm.material import measures as ms
 
 def unload(key: str, zone: int, e0: float, seed: int, inertial: float, max_strain: float, cache=None) -> dict:
     from rev_yade.config import RevConfig
-    from rev_yade.packing import find
-    from rev_yade.scene import Rev
-    from rev_yade.structure import contact_table, network_measures
+    from rev_yade.dem.packing import find
+    from rev_yade.dem.scene import Rev
+    from rev_yade.dem.structure import contact_table, network_measures
     cfg = RevConfig(n_particles=300, model=1, scale=100.0, seed=seed, cache_dir=cache)
     found = find(cfg, key)
     if found is None:

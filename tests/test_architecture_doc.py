@@ -128,7 +128,7 @@ def test_the_engine_rules_are_test_layers():
     assert dict(re.findall(r"`([\w.]+)` also `([\w.]+)`", may)) == {
         m: extra for m, (extra,) in layers.ENGINE_EXTRA.items()}
     importers = re.search(r"YADE imported only in ([^;|]+)", may)[1]
-    assert tuple("rev_yade." + n for n in re.findall(r"`(\w+)`", importers)) == layers.YADE_IMPORTERS
+    assert tuple("rev_yade." + n for n in re.findall(r"`([\w.]+)`", importers)) == layers.YADE_IMPORTERS
 
 
 def test_nothing_imports_the_studies_in_both():

@@ -18,7 +18,7 @@ from p2psand import P2PSand
 from rev_yade import Pool, testing
 from rev_yade.config import RevConfig
 from rev_yade.engine import initial_void_ratio
-from rev_yade.packing import load_or_prepare
+from rev_yade.dem.packing import load_or_prepare
 
 pytestmark = [pytest.mark.yade, pytest.mark.slow]
 END_STRAIN, INCREMENT, CRITICAL_FROM = 0.50, 4e-4, 0.30

@@ -12,7 +12,7 @@ PACKAGES = ("fvm", "p2psand", "rev_yade", "peers", "studies")
 FVM_LAYERS = ("material", "core", "spec", "site", "lab", "io", "app")   # each may import the ones before it
 ENGINE_FVM = ("fvm.material",)              # the only part of fvm the engines import ...
 ENGINE_EXTRA = {"rev_yade.testing": ("fvm.lab",)}   # ... but for these
-YADE_IMPORTERS = ("rev_yade.yadeenv",)      # the others reach YADE through yadeenv.load()
+YADE_IMPORTERS = ("rev_yade.dem.yadeenv",)      # the others reach YADE through yadeenv.load()
 NOT_IMPORTED = ("studies",)                 # by any other package
 
 

@@ -31,7 +31,7 @@ def test_every_shipped_packing_is_the_one_its_key_names_under_this_cache_version
 
 @pytest.mark.yade
 def test_a_load_from_an_empty_cache_takes_the_shipped_packing_and_caches_it(tmp_path):
-    from rev_yade.packing import load_or_prepare
+    from rev_yade.dem.packing import load_or_prepare
     meta = json.loads(SHIPPED[0].read_text())
     cfg = RevConfig(**{**meta["config"], "cache_dir": str(tmp_path)})
     m = meta["meta"]

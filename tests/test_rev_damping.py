@@ -11,7 +11,7 @@ pytestmark = pytest.mark.yade
 
 PROBE = r"""
 import json
-from rev_yade import yadeenv
+from rev_yade.dem import yadeenv
 y = yadeenv.load()
 O, utils, w = y.O, y.utils, y.w
 out = {}

@@ -15,7 +15,7 @@ pytestmark = pytest.mark.yade
 
 
 def _y():
-    from rev_yade import yadeenv
+    from rev_yade.dem import yadeenv
     return yadeenv.load()
 
 
@@ -39,7 +39,7 @@ def _love_weber_loop(rev):
 
 def test_two_sphere_contact_matches_pfc_for_equal_radii():
     """kn, ks, kr, rolling cap of a YADE contact vs PFC's linear + rolling-resistance formulas."""
-    from rev_yade import scene
+    from rev_yade.dem import scene
     y = _y()
     O = y.O
     cfg = RevConfig()
@@ -199,8 +199,8 @@ def test_no_precomputed_rotations_same_forces_and_moments_bit_for_bit(boundary):
     scenes and loaded ones), gives the same stresses, forces, torques and positions, bit for bit, as
     YADE's default (True) over 300 DEM steps of shear and compression with a reversal: the law's
     incremental form never reads the precomputed twist and bending."""
-    from rev_yade import scene
-    from rev_yade.scene import Rev
+    from rev_yade.dem import scene
+    from rev_yade.dem.scene import Rev
     O = _y().O
     rev0, _ = testing.packing(boundary, testing.ISO, e0=testing.TEST_E0 if boundary == "periodic" else testing.WALL_E0)
     ig2 = [f for e in scene.engines(rev0.cfg) if type(e).__name__ == "InteractionLoop"
@@ -397,7 +397,7 @@ def test_wall_moduli_give_the_walls_immediate_stress_response():
 def test_freshly_prepared_packing_steps_like_its_cached_copy(tmp_path):
     """A cold-cache run must repeat a warm-cache one bit for bit: the prepared REV continues from
     the bytes it cached (a live scene and its reload differ by round-off, which chaos amplifies)."""
-    from rev_yade.packing import load_or_prepare
+    from rev_yade.dem.packing import load_or_prepare
     cfg = testing.test_config(n_particles=100, e_tol=0.2, cache_dir=str(tmp_path), scale=100.0)
     stresses = []
     for expect_loaded in (False, True):

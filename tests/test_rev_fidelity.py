@@ -10,7 +10,7 @@ from fvm.lab import element_test as et
 from fvm.material import measures as ms
 from rev_yade import Pool
 from rev_yade.config import RevConfig
-from rev_yade.packing import describe, load_or_prepare
+from rev_yade.dem.packing import describe, load_or_prepare
 
 pytestmark = pytest.mark.yade
 
@@ -59,11 +59,11 @@ def test_rev_at_the_papers_void_ratio_stays_at_rest_under_the_columns_coupling()
 @pytest.mark.slow
 def test_a_loose_state_at_the_top_zones_stress_prepares_at_that_stress(tmp_path):
     """e0 0.85 (Dr 0.375) at the top zone's K0 stress prepares and holds at constant volume by one of
-    rev_yade.packing.prepare's two paths: compacted at 30 kPa and unloaded, or, where that packing
+    rev_yade.dem.packing.prepare's two paths: compacted at 30 kPa and unloaded, or, where that packing
     flows at rest (PackingFlows: it did on the packings of cache v11, it did not on a cold cache on
     2026-12-18), compacted at its own stress. Under the column's coupling (total stresses held,
     undrained) it still collapses: docs/rev_yade_results.md, 'Loose states'."""
-    from rev_yade.packing import P_COMPACT_MIN
+    from rev_yade.dem.packing import P_COMPACT_MIN
     cfg = RevConfig(n_particles=300, model=1, scale=100.0, seed=1, cache_dir=str(tmp_path))
     sv = TOP_ZONE_SIGMA_V
     goal = np.array([-0.5 * sv, -0.5 * sv, -sv])

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from rev_yade import Pool, testing
-from rev_yade.scene import Rev, engines, materials
-from rev_yade.structure import contact_table, network_measures
+from rev_yade.dem.scene import Rev, engines, materials
+from rev_yade.dem.structure import contact_table, network_measures
 
 pytestmark = pytest.mark.yade
 ROOT = Path(__file__).resolve().parents[1]
@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def hand_built(centres, radius, cell=None, velocities=(), spins=()):
     """A REV of equal spheres at ``centres`` (m) in a periodic cell (edge lengths ``cell``) or in no
     box, fixed (they move only with the velocities given), after one DEM step (contacts made)."""
-    from rev_yade import yadeenv
+    from rev_yade.dem import yadeenv
     y = yadeenv.load()
     cfg = testing.test_config()
     rev = Rev._fresh(cfg)
@@ -149,7 +149,8 @@ def test_snapshot_loads_into_yade_and_is_rewritten_identically(packing_bytes, tm
     the first reload on (YADE re-serialises a loaded scene more compactly: collider state); the VTU
     has one vertex per sphere, one line per sphere-sphere contact (branch lengths r1 + r2 - overlap)
     and one ghost point per partner across the cell; and `yade` itself opens the file."""
-    from rev_yade import snapshot, yadeenv
+    from rev_yade import snapshot
+    from rev_yade.dem import yadeenv
     cfg, data = packing_bytes
     rev = Rev.from_bytes(cfg, data)
     rev.step(np.diag([0.5, 0.5, -1.0]) * 20.0, 50 * rev.meta["dt_crit"])

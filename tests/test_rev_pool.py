@@ -71,8 +71,8 @@ def test_a_scene_with_an_engine_not_the_revs_is_refused_before_it_steps(tmp_path
     """Issue 22 item 7: a checkpoint's REV scene is YADE's own archive, and a PyRunner engine in it
     would run its command as YADE steps. Loading refuses any engine but the REV's own (ValueError
     naming it), on the pool's restore too, before a step: the command never runs."""
-    from rev_yade import yadeenv
-    from rev_yade.scene import Rev
+    from rev_yade.dem import yadeenv
+    from rev_yade.dem.scene import Rev
     y, marker = yadeenv.load(), tmp_path / "ran"
     testing.packing("periodic", testing.ISO)
     cfg = testing.test_config()
@@ -94,7 +94,7 @@ def test_a_scene_with_an_engine_not_the_revs_is_refused_before_it_steps(tmp_path
 
 
 def test_second_request_is_a_cache_load(tmp_path):
-    from rev_yade.packing import load_or_prepare
+    from rev_yade.dem.packing import load_or_prepare
     cfg = RevConfig(n_particles=100, model=1, scale=10.0, cache_dir=str(tmp_path))
     t0 = time.perf_counter()
     rev1, loaded1 = load_or_prepare(cfg, testing.ISO, 0.70, 3)
@@ -202,7 +202,7 @@ def test_a_worker_failing_on_a_request_is_not_a_lost_worker():
 
 def test_packing_cache_keeps_the_first_writer_s_bytes(tmp_path):
     """Two ranks (or jobs) that prepared the same packing: the second continues from the first's bytes."""
-    from rev_yade.packing import publish
+    from rev_yade.dem.packing import publish
     assert publish(tmp_path, "k", b"first", "{}") == b"first"
     assert publish(tmp_path, "k", b"second", "{}") == b"first"
     assert (tmp_path / "k.scene").read_bytes() == b"first" and (tmp_path / "k.json").is_file()
@@ -245,7 +245,7 @@ def test_compaction_floor_sets_the_compaction_stress_and_the_key_only_where_it_a
     """compaction at max(p_goal, compaction_floor): the default (30 kPa) compacts a 5 kPa goal at
     30 kPa at the goal's stress ratio; floor 0 at the goal itself, with 30 / 5 x the servo steps;
     a 60 kPa goal is compacted at its own stress either way, under one key."""
-    from rev_yade import packing
+    from rev_yade.dem import packing
     seen = []
 
     def fake(cfg, goal, e0, seed, iso, budget, mu_c_max, t0, log):

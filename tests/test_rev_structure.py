@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from rev_yade.structure import coordination, solid_fraction_in_box
+from rev_yade.dem.structure import coordination, solid_fraction_in_box
 
 
 def lattice(n, d, kind):

@@ -10,7 +10,7 @@ from conftest import REPO
 
 def test_yade_path_comes_from_the_environment(tmp_path):
     env = {**os.environ, "YADE_PY": str(tmp_path / "elsewhere")}
-    code = "from rev_yade import yadeenv; print(yadeenv.YADE_PY); yadeenv.load()"
+    code = "from rev_yade.dem import yadeenv; print(yadeenv.YADE_PY); yadeenv.load()"
     proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=REPO)
     assert proc.stdout.strip() == str(tmp_path / "elsewhere")
     assert proc.returncode != 0 and "set YADE_PY" in proc.stderr   # a clear error, not a bare ImportError

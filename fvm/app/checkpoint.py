@@ -24,7 +24,7 @@ The file (``checkpoint.npz``, :data:`NAME`) is data, never code: an npz archive 
 checks the format, the header against the arrays, and the model's part against the model's own
 arrays (dtype and shape) before it restores anything, and refuses anything else with a
 ``ValueError`` naming the file; the material's ``restore`` checks its own part (Material rule 7;
-a DEM scene's engines: ``rev_yade.scene``). A ``checkpoint.pkl`` (:data:`LEGACY`, the pickled
+a DEM scene's engines: ``rev_yade.dem.scene``). A ``checkpoint.pkl`` (:data:`LEGACY`, the pickled
 format before issue 22) is refused, never opened.
 """
 from __future__ import annotations

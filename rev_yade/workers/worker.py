@@ -31,7 +31,7 @@ class Worker:
     """The REVs of one worker, by zone."""
 
     def __init__(self, cfg: RevConfig):
-        from .. import yadeenv
+        from ..dem import yadeenv
         yadeenv.load()
         self.cfg = cfg
         self.revs: dict = {}
@@ -43,7 +43,7 @@ class Worker:
         return self._handlers[type(message)](message)
 
     def initialize(self, message: Initialize):
-        from ..packing import describe, load_or_prepare
+        from ..dem.packing import describe, load_or_prepare
         metas, res, kk, gg = [], [], [], []
         t0 = time.monotonic()
         n = len(message.zones)
@@ -99,7 +99,7 @@ class Worker:
         kk, gg, tracked = [], [], []
         for z, b in zip(message.zones, message.blobs):
             if z not in self.revs:
-                from ..scene import Rev
+                from ..dem.scene import Rev
                 self.revs[z] = Rev.from_bytes(self.cfg, b)
             else:
                 self.revs[z].load_bytes(b)

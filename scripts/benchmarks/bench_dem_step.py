@@ -71,7 +71,7 @@ def packing_bytes(case: str) -> tuple[bytes, dict]:
     missing. A tiled case's scene is cached under the key of the tiled size's packing (so that a
     pool asking for that packing, bench_rev.py --n 7000, loads it), its JSON naming the tiling."""
     from rev_yade import testing
-    from rev_yade.packing import check_goal, load_or_prepare, publish
+    from rev_yade.dem.packing import check_goal, load_or_prepare, publish
     n, boundary, e0, tiles = CASES[case]
     big = testing.test_config(boundary, n_particles=n * (tiles or 1) ** 3)
     goal = check_goal(big, testing.ISO)
@@ -91,7 +91,7 @@ def tile(rev, k: int, relax: int = 3000) -> bytes:
     """A periodic REV tiled k x k x k into a cell k times its size: spheres at the same positions
     in every copy (their contacts rebuilt by the collider, shear histories lost), relaxed for
     ``relax`` DEM steps at rest -> scene bytes (its meta as the packing's, n updated)."""
-    from rev_yade.scene import _m3, _np3, _y, engines, materials
+    from rev_yade.dem.common import engines, materials, matrix3 as _m3, to_numpy3 as _np3, yade as _y
     y = _y()
     O = y.O
     rev.activate()
@@ -136,7 +136,7 @@ def liquefy(rev, p0: float, advance) -> None:
 
 
 def rev_y():
-    from rev_yade import yadeenv
+    from rev_yade.dem import yadeenv
     return yadeenv.load()
 
 
@@ -160,7 +160,7 @@ def child(job: str) -> None:
     with open(job, "rb") as f:
         j = pickle.load(f)
     from rev_yade.config import RevConfig
-    from rev_yade.scene import Rev
+    from rev_yade.dem.scene import Rev
     y = rev_y()
     O = y.O
     cfg = RevConfig(**{k: v for k, v in j["config"].items() if k in RevConfig.__dataclass_fields__})
@@ -348,7 +348,8 @@ def throughput(cases, states, ref: str, rounds: int, variants=(), ref_variants=(
 
 def load_unsorted(cfg, data: bytes):
     """A `Rev` loaded as before issue 24: the interactions in the order the bytes hold them."""
-    from rev_yade.scene import Rev, _np3
+    from rev_yade.dem.common import to_numpy3 as _np3
+    from rev_yade.dem.scene import Rev
     O = rev_y().O
     rev = Rev._fresh(cfg)
     O.stringToScene(bytes(data))
@@ -370,7 +371,7 @@ def ab_child(job: str) -> None:
     with open(job, "rb") as f:
         j = pickle.load(f)
     from rev_yade.config import RevConfig
-    from rev_yade.scene import Rev
+    from rev_yade.dem.scene import Rev
     cfg = RevConfig(**j["config"])
 
     def huge_kb():

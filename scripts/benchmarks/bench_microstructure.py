@@ -32,7 +32,7 @@ def main():
     a = ap.parse_args()
     from rev_yade import snapshot, testing
     from rev_yade.presets import rev_config
-    from rev_yade.scene import Rev
+    from rev_yade.dem.scene import Rev
     if a.scene:
         data = Path(a.scene).read_bytes()
         meta = json.loads(Path(a.scene).with_suffix(".json").read_text())["config"]

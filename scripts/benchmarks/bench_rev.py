@@ -34,7 +34,7 @@ import numpy as np
 os.environ["OMP_NUM_THREADS"] = "1"
 
 from rev_yade import Pool, testing  # noqa: E402
-from rev_yade.packing import load_or_prepare  # noqa: E402
+from rev_yade.dem.packing import load_or_prepare  # noqa: E402
 
 
 def cpu_seconds(pid: int) -> float:
@@ -138,7 +138,7 @@ def raw_child(job: str) -> None:
     common start time, step each scene its number of steps; print the particle-steps/s."""
     import pickle
 
-    from rev_yade.scene import Rev
+    from rev_yade.dem.scene import Rev
     with open(job, "rb") as f:
         cfg, blobs, steps, start, warm, grad = pickle.load(f)
     revs = [Rev.from_bytes(cfg, b) for b in blobs]
@@ -191,8 +191,8 @@ def dem_child(job: str) -> None:
     (cyclic), ``steps`` timed DEM steps after 30 untimed ones; print a JSON line."""
     import pickle
 
-    from rev_yade import yadeenv
-    from rev_yade.scene import Rev
+    from rev_yade.dem import yadeenv
+    from rev_yade.dem.scene import Rev
     with open(job, "rb") as f:
         cfg, blob, steps, rate, verlet, rotations = pickle.load(f)
     y = yadeenv.load()

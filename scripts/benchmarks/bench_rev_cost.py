@@ -94,7 +94,7 @@ def select(entries: list[dict], quick: bool) -> list[dict]:
 
 
 def load(entry: dict):
-    from rev_yade.scene import Rev
+    from rev_yade.dem.scene import Rev
     cfg = RevConfig(**{k: v for k, v in entry["config"].items() if k in FIELDS})
     return Rev.from_bytes(cfg, entry["scene"].read_bytes(), damping=cfg.damping)
 
@@ -358,7 +358,7 @@ def default_column_keys() -> list[str]:
     from fvm.core.hydro import geostatic
     from fvm.site.column import build_mesh
     from rev_yade.engine import RevEngine, initial_void_ratio
-    from rev_yade.packing import check_goal
+    from rev_yade.dem.packing import check_goal
     c = config.load(Path(__file__).resolve().parents[2] / "configs/column_default_dem.toml")
     mesh = build_mesh(c)
     z = mesh.zone_centroids()[:, 2]

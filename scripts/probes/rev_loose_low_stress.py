@@ -4,7 +4,7 @@ what the preparation did (trials, settling, the compaction stress) and its outco
     OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_loose_low_stress.py --e0 0.85 --sigma-v 4660
         [--k0 0.5] [--rolling scaled|zero|full] [--compact-at-goal] [--steps 200000] [--cache DIR]
 
-Without --compact-at-goal: `rev_yade.packing.prepare` as it is (compaction at max(p, 30 kPa), and at
+Without --compact-at-goal: `rev_yade.dem.packing.prepare` as it is (compaction at max(p, 30 kPa), and at
 the goal if the unloaded packing flows). With it: compaction at the goal stress from the start
 (P_COMPACT_MIN lowered for this run), with --steps DEM steps per servo stage. Default cache: a
 temporary directory, so that the preparation runs.
@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-import rev_yade.packing as packing
+import rev_yade.dem.packing as packing
 from rev_yade.config import RevConfig
 
 

@@ -30,7 +30,7 @@ GAMMA_BUOYANT = (1950.0 - 1000.0) * 9.81
 def job(zone, e0, rolling, seed, n):
     from rev_yade import Pool
     from rev_yade.config import RevConfig
-    from rev_yade.packing import load_or_prepare
+    from rev_yade.dem.packing import load_or_prepare
     t0 = time.time()
     sigma_v = GAMMA_BUOYANT * (10.5 - zone)
     cfg = RevConfig(n_particles=n, model=1, scale=100.0, seed=seed, compaction_rolling=rolling)

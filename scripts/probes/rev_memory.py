@@ -24,9 +24,9 @@ def rss_mb() -> dict:
 
 
 def measure(key: str, steps: int) -> dict:
-    from rev_yade import yadeenv
+    from rev_yade.dem import yadeenv
     from rev_yade.config import RevConfig
-    from rev_yade.scene import Rev
+    from rev_yade.dem.scene import Rev
     base = rss_mb()["VmRSS"]
     yadeenv.load()
     with_yade = rss_mb()["VmRSS"]

@@ -1,4 +1,4 @@
-"""A default-column zone's packing compacted at its own K0 stress (rev_yade.packing.prepare's fallback
+"""A default-column zone's packing compacted at its own K0 stress (rev_yade.dem.packing.prepare's fallback
 path, taken directly, instead of compaction at P_COMPACT_MIN = 30 kPa and unloading), written into the
 cache DIR under its key + "_atgoal" (docs/column_vs_paper.md, section 3). Run with GEOMS_DATA pointing
 to a folder without packings/ so that no shipped packing stands in:
@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from rev_yade import packing
+from rev_yade.dem import packing
 from rev_yade.config import RevConfig
 
 zone, e0 = int(sys.argv[1]), float(sys.argv[2])

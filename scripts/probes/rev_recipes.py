@@ -19,8 +19,8 @@ import numpy as np
 
 from fvm.material import measures as ms
 from rev_yade.config import RevConfig
-from rev_yade.packing import load_or_prepare
-from rev_yade.structure import contact_structure
+from rev_yade.dem.packing import load_or_prepare
+from rev_yade.dem.structure import contact_structure
 
 E0 = float(ms.void_ratio(0.59, 0.6, 1.0))
 STRESS = -60e3 * np.eye(3)

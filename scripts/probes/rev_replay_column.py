@@ -38,7 +38,7 @@ def job(run_dir, zone, n, scale, recipe, seed, boundary):
     from fvm.spec import config as cfgmod
     from rev_yade.config import RevConfig
     from rev_yade.engine import initial_void_ratio
-    from rev_yade.packing import load_or_prepare
+    from rev_yade.dem.packing import load_or_prepare
     t0 = time.time()
     h = column_history(pathlib.Path(run_dir))
     table = cfgmod.parse(__import__("tomllib").loads(h["config"]), text=h["config"]).material

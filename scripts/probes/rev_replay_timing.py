@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import bench_rev_cost as brc  # noqa: E402
 
 from rev_yade.config import RevConfig  # noqa: E402
-from rev_yade.scene import _y  # noqa: E402
+from rev_yade.dem.common import yade as _y  # noqa: E402
 
 FIRST_COLUMN_ZONE = 7   # dem3's zone 0 is the default column's zone 7 (same depth and packing)
 

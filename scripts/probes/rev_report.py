@@ -29,8 +29,8 @@ os.environ["OMP_NUM_THREADS"] = "1"
 from fvm.lab import element_test as et  # noqa: E402
 from fvm.material import measures  # noqa: E402
 from rev_yade import RevConfig  # noqa: E402
-from rev_yade.packing import load_or_prepare, prep_budget  # noqa: E402
-from rev_yade.scene import Rev  # noqa: E402
+from rev_yade.dem.packing import load_or_prepare, prep_budget  # noqa: E402
+from rev_yade.dem.scene import Rev  # noqa: E402
 
 PRESSURES = (50e3, 100e3, 200e3, 400e3)
 RATES_I = (1e-3, 3e-3, 1e-2, 3e-2, 1e-1)

@@ -173,7 +173,7 @@ def main(argv=None):
     ap.add_argument("--kinds", nargs="+", default=list(KINDS), choices=KINDS)
     ap.add_argument("--max-cycles", type=float, default=40)
     ap.add_argument("--compaction", default="isotropic", choices=("isotropic", "k0"),
-                    help="packing recipe of the at-rest jobs (rev_yade.packing.compact)")
+                    help="packing recipe of the at-rest jobs (rev_yade.dem.packing.compact)")
     ap.add_argument("--model", type=int, default=1, choices=(1, 2),
                     help="REV size model of the gmax and cyclic jobs: 1 = Toyoura x 10, 2 = Toyoura as is "
                          "(the paper's 7000-sphere REV; its jobs are named _m2)")

@@ -20,7 +20,8 @@ import numpy as np
 
 from fvm.material import measures as ms
 from fvm.lab.element_test import ElementTest, run
-from rev_yade import Pool, yadeenv
+from rev_yade import Pool
+from rev_yade.dem import yadeenv
 from rev_yade.config import RevConfig
 
 P0 = 60e3

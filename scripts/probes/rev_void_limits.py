@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from rev_yade.config import RevConfig
-from rev_yade.packing import void_ratio_limits
+from rev_yade.dem.packing import void_ratio_limits
 
 
 def main(argv=None):

@@ -4,7 +4,7 @@ A REV between rigid walls (the paper's boundary) is looser next to its walls, so
 is not the void ratio of its core. For each N and seed this prepares, at p 60 kPa isotropic (the
 cyclic tests' state), a periodic and a wall-bounded REV at the box e0 of Dr 0.59 (0.764, e limits
 0.6 / 1.0), and measures e inside the box shrunk by a margin of 0 to 3 d50 on every side
-(rev_yade.structure, 1e6 sample points), and in the shells between those margins. Then the box e
+(rev_yade.dem.structure, 1e6 sample points), and in the shells between those margins. Then the box e
 that puts a walls REV's interior (margin 2 d50) at e0, e0 + (e_box - e_interior), prepared and
 measured again.
 
@@ -22,8 +22,8 @@ import numpy as np
 
 from fvm.material import measures as ms
 from rev_yade.config import RevConfig
-from rev_yade.packing import load_or_prepare
-from rev_yade.structure import interior_void_ratio
+from rev_yade.dem.packing import load_or_prepare
+from rev_yade.dem.structure import interior_void_ratio
 
 E0 = float(ms.void_ratio(0.59, 0.6, 1.0))
 STRESS = -60e3 * np.eye(3)

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import COMPACTION_FLOOR, RevConfig
+from ..config import COMPACTION_FLOOR, RevConfig
 from .scene import Rev
 
 # (mu_c, e) first guess only: 0 and 0.6 from yade-notes (N 1000, 100 kPa); 0.167-0.354 measured with
@@ -306,7 +306,7 @@ def identity(rev: Rev, key: str) -> dict:
 def source_commit() -> str:
     """The git commit of this source tree (``+dirty`` with uncommitted changes), or 'unknown'."""
     import subprocess
-    here = Path(__file__).resolve().parent
+    here = Path(__file__).resolve().parents[1]   # rev_yade
     try:
         run = lambda *a: subprocess.run(["git", "-C", str(here), *a], capture_output=True, text=True,  # noqa: E731
                                         timeout=10, check=True).stdout.strip()

@@ -148,7 +148,7 @@ def contact_table(rev) -> dict:
     in compression); ``mb`` [c,3] bending moment on body 2 (N m); ``kn``, ``ks`` (N/m), ``kr``
     (N m/rad); ``mu`` = tan(phi); ``roll`` = maxRollPl (m; the rolling cap is roll |F_n|);
     ``cell`` [c,3] the periodic image of body 2 (int). Rows sorted by (id1, id2): a scene saved and
-    loaded again (its interactions then in id order, rev_yade.scene.load_bytes) gives the same table."""
+    loaded again (its interactions then in id order, rev_yade.dem.scene.load_bytes) gives the same table."""
     from . import yadeenv
     rev.activate()
     real = [i for i in yadeenv.load().O.interactions if i.isReal]
