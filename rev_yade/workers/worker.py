@@ -14,15 +14,8 @@ import traceback
 import numpy as np
 
 from ..config import RevConfig
-from .messages import (Close, Configure, Initialize, Microstructure, Probe, Reply, RestoreState, SaveState, Snapshot,
-                       Step)
-
-DIAG_KEYS = ("stress", "stress_contact", "stress_boundary", "stress_inertial", "porosity",
-             "coordination", "kinetic_energy", "inertial_number", "n_sub", "volume", "time")
-MICRO_KEYS = ("coordination_mechanical", "rattler_fraction", "fabric", "fabric_anisotropy", "fabric_weighted",
-              "fabric_weighted_anisotropy", "sliding_fraction", "rolling_fraction", "normal_force_mean",
-              "normal_force_p90", "energy_elastic", "work_input", "dissipation_friction", "dissipation_rolling",
-              "dissipation_damping")   # Rev.microstructure (docs/microstructure.md)
+from .messages import (DIAG_KEYS, MICRO_KEYS, Close, Configure, Initialize, Microstructure, Probe, Reply, RestoreState,
+                       SaveState, Snapshot, Step)
 
 
 def _progress(line: str) -> None:
@@ -38,7 +31,7 @@ class Worker:
     """The REVs of one worker, by zone."""
 
     def __init__(self, cfg: RevConfig):
-        from .. import yadeenv
+        from ..dem import yadeenv
         yadeenv.load()
         self.cfg = cfg
         self.revs: dict = {}
@@ -50,7 +43,7 @@ class Worker:
         return self._handlers[type(message)](message)
 
     def initialize(self, message: Initialize):
-        from ..packing import describe, load_or_prepare
+        from ..dem.packing import describe, load_or_prepare
         metas, res, kk, gg = [], [], [], []
         t0 = time.monotonic()
         n = len(message.zones)
@@ -106,7 +99,7 @@ class Worker:
         kk, gg, tracked = [], [], []
         for z, b in zip(message.zones, message.blobs):
             if z not in self.revs:
-                from ..scene import Rev
+                from ..dem.scene import Rev
                 self.revs[z] = Rev.from_bytes(self.cfg, b)
             else:
                 self.revs[z].load_bytes(b)
