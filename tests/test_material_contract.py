@@ -12,14 +12,15 @@ CASES = [c for e in available_engines().values() for c in conformance_cases_of(e
 
 
 def params(cases):
+    """(case, check) pairs; rule 10 only for cases that can lose their material (``fail``, ``lost``)."""
     return [pytest.param(c, name, id=f"{c.name}-{name}", marks=[getattr(pytest.mark, m) for m in c.marks])
-            for c, name in conformance.pairs(cases)]
+            for c, name in conformance.pairs(cases) if name != "rule10" or (c.fail is not None and c.lost)]
 
 
 @pytest.mark.parametrize("case, check", params(CASES))
 def test_contract(case, check):
-    if not conformance.check_case(case, [check])[check]:
-        pytest.skip(f"{check} on {case.name}: what needs a failure to provoke is not checked (the case has none)")
+    checked = conformance.check_case(case, [check])[check]
+    assert checked or check == "rule9"   # rule 9 without case.fail: its dt part only (no failure to provoke)
 
 
 def test_every_registered_engine_supplies_a_conformance_case():

@@ -207,7 +207,9 @@ def test_dem_column_variants(tmp_path):
     main("dem_column_variants", "--variants", "default", "--out", tmp_path, "--set", "run.duration=0.002",
          "--set", "material.workers=1", *[x for s in ONE_DEM_ZONE for x in ("--set", s)])
     metrics = json.loads((tmp_path / "default" / "metrics.json").read_text())
-    assert metrics["packings (zone: key, e, z mechanical)"][0].startswith("0: d95483e5")
+    (named,) = metrics["packings (zone: key, e, z mechanical)"]
+    key = named.split()[1]   # the top zone's packing: shipped, so the smoke run loaded it
+    assert named.startswith("0: ") and list((REPO / "data" / "packings").glob(f"{key}*.scene.gz")), named
     assert finite(*metrics["final p'/p'0 (bottom to top)"], metrics["top zone max |eps_a| (%)"])
 
 
