@@ -1,5 +1,4 @@
 """Whole runs through the CLI in their own processes: start, signal, count rows, compare files."""
-import glob
 import os
 from pathlib import Path
 import signal
@@ -13,6 +12,7 @@ import numpy as np
 from conftest import DATA, REPO
 from fvm.app import checkpoint
 from fvm.io import results
+from fvm.material import conformance
 
 MPIEXEC = ["mpiexec", "--allow-run-as-root", "--oversubscribe"]   # OpenMPI as root, more ranks than cores
 
@@ -104,15 +104,8 @@ def signal_when(proc, condition, sig=signal.SIGKILL, timeout=900):
 
 
 def children(pid) -> list[int]:
-    """The process ids of ``pid``'s children (Linux /proc)."""
-    out = []
-    for f in glob.glob(f"/proc/{pid}/task/*/children"):
-        try:
-            with open(f) as fh:
-                out += [int(p) for p in fh.read().split()]
-        except OSError:   # a thread that ended meanwhile
-            pass
-    return sorted(out)
+    """The process ids of ``pid``'s children (Linux /proc), sorted."""
+    return sorted(conformance.children(pid))
 
 
 def rows(path):

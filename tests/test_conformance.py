@@ -250,7 +250,8 @@ def test_a_broken_engine_fails_the_check_of_its_rule(rule, broken):
 
 @pytest.mark.parametrize("rule, broken", BROKEN_PARAMS)
 def test_a_broken_engine_passes_every_other_check(rule, broken):
-    check_case(broken, [n for n in CHECKS if n != rule])
+    others = [n for n in CHECKS if n != rule]
+    assert set(check_case(broken, others)) == set(others)   # check_case raises on the first failing check
 
 
 def test_an_engine_registered_by_entry_point_runs_the_same_checks(monkeypatch):

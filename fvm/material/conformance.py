@@ -132,10 +132,10 @@ def _expect(error, patterns, call, what: str):
     raise ConformanceError(f"{what}: no {error.__name__}")
 
 
-def children() -> set[int]:
-    """Process ids of this process's children (Linux /proc; elsewhere none are seen)."""
+def children(pid: int | None = None) -> set[int]:
+    """Process ids of the children of ``pid`` (default: this process; Linux /proc, elsewhere none are seen)."""
     out = set()
-    for f in glob.glob(f"/proc/{os.getpid()}/task/*/children"):
+    for f in glob.glob(f"/proc/{os.getpid() if pid is None else pid}/task/*/children"):
         try:
             with open(f) as fh:
                 out |= {int(p) for p in fh.read().split()}

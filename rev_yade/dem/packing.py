@@ -159,9 +159,13 @@ def prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) 
     p = -np.trace(goal) / 3
     t0 = time.time()
     p_c = max(p, cfg.compaction_floor)
-    at_goal = goal if cfg.compaction == "k0" else np.eye(3) * -p
+
+    def at_goal():   # compaction at the goal's own stress below COMPACTION_FLOOR: mu_c at most mu
+        target = goal if cfg.compaction == "k0" else np.eye(3) * -p
+        return _prepare(cfg, goal, e0, seed, target, _budget(cfg, p), min(cfg.mu, MU_C_MAX), t0, log)
+
     if p_c == p and p < COMPACTION_FLOOR:
-        return _prepare(cfg, goal, e0, seed, at_goal, _budget(cfg, p), min(cfg.mu, MU_C_MAX), t0, log)
+        return at_goal()
     try:
         return _prepare(cfg, goal, e0, seed, _compaction_goal(cfg, goal, p_c), _budget(cfg, p_c), MU_C_MAX, t0, log)
     except PackingFlows as unloaded:
@@ -170,7 +174,7 @@ def prepare(cfg: RevConfig, stress: np.ndarray, e0: float, seed: int, log=None) 
         if log:
             log(f"  {unloaded}\n  -> compacting at the goal stress instead of {p_c / 1e3:g} kPa")
         try:
-            return _prepare(cfg, goal, e0, seed, at_goal, _budget(cfg, p), min(cfg.mu, MU_C_MAX), t0, log)
+            return at_goal()
         except (ValueError, RuntimeError) as exc:
             raise type(exc)(f"{exc}. Compacted at {p_c / 1e3:g} kPa and unloaded instead: {unloaded}") from None
 
