@@ -7,7 +7,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 APT_PACKAGES := yade python3-h5py python3-meshio python3-pytest python3-tqdm python3-matplotlib \
                 python3-scipy python3-openpyxl python3-venv python3-pip python3-numba \
-                python3-mpi4py openmpi-bin python3-pandas
+                python3-mpi4py openmpi-bin python3-pandas libjemalloc2
 PIP_PACKAGES := openseespy
 # ruff pinned: what it reports changes between versions (its rules: [tool.ruff] in pyproject.toml)
 LINT_PACKAGES := ruff==0.17.7

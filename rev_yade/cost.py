@@ -49,12 +49,14 @@ from fvm.material import MaterialBase
 from .config import RevConfig, young_from_emod
 from .pool import NOMINAL_RATE, zone_plan
 
-# fitted by scripts/benchmarks/bench_rev_cost.py (runs/bench/rev_cost.json; docs/cluster.md).
-# Not yet refitted after issue 24 (interactions in id order at load: a DEM step 1.2-1.3 x cheaper
-# at N 3000-7000, 1.0 x at 300, in one paired run; docs/rev_yade.md "DEM step cost"), whose session did not have the
-# fit's packings: the law overrates the larger REVs by that much until bench_rev_cost.py runs again.
-LAW = dict(   # refitted on a quiet machine (load 0-1.2) with the code after issue 16 item 6 (updateRotations off)
-    a=6.274e-08, b=1.320, c=0.6207, s=-0.01667, w_walls=1.294,   # t_step (CPU s)
+# fitted by scripts/benchmarks/bench_rev_cost.py (runs/bench/rev_cost.json; docs/cluster.md) on a
+# quiet machine (load 0-1.2) with the code after issue 16 item 6 (updateRotations off); then t_step
+# divided by issue 24's measured gain (interactions in id order, workers on jemalloc), g(N) = 0.760
+# N^0.055 (1.03 x at 300, 1.23 x at 3000, 1.20 x at 7000, paired against that code on one quiet
+# machine: bench_dem_step.py --scaled-law; docs/rev_yade_results.md "DEM step cost"): a 6.274e-08
+# -> 8.258e-08, b 1.320 -> 1.265. Not a refit: bench_rev_cost.py was not run again.
+LAW = dict(
+    a=8.258e-08, b=1.265, c=0.6207, s=-0.01667, w_walls=1.294,   # t_step (CPU s)
     f=1.817e-06, g=0.9844, wf_walls=12.18,                       # t_fixed (CPU s)
     k=4.407e-05, m=1.118,                                        # checkpoint per REV (CPU s)
     z0=3.057, z1=1.044,                                          # coordination law

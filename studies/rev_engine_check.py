@@ -4,10 +4,12 @@
 
     OMP_NUM_THREADS=1 .venv/bin/python -m studies.rev_engine_check --ref TREE --cycles 3 --out runs/engine_check
     ... --ref TREE --cycles 6 --seeds 1 2 3          # for a change that is not exact
+    ... --ref TREE --env NAME=VALUE                   # an environment variable of this tree's run only
 
 Per seed: whether every dataset of the two .h5 files is equal bit for bit, and the largest
 |p' difference| / p'0 and |q difference| / (2 CSR p'0) over the common steps (the time-step
-study's measure, scripts/probes/rev_time_step.py: 1 % of p'0 over 6 cycles). Writes
+study's measure, scripts/probes/rev_time_step.py: 1 % of p'0 over 6 cycles). This tree's run is
+on its workers' allocator (`yadeenv.malloc_preload`: jemalloc), TREE's on glibc's. Writes
 <out>/check.json.
 """
 from __future__ import annotations
@@ -21,6 +23,8 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+
+from rev_yade.dem import yadeenv
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE, CSR, P0 = "cyclic_Dr0.59_CSR0.163", 0.163, 60e3
@@ -67,10 +71,13 @@ def main(argv=None):
     ap.add_argument("--cycles", type=float, default=3.0)
     ap.add_argument("--seeds", type=int, nargs="+", default=[1])
     ap.add_argument("--out", type=Path, default=Path("runs/engine_check"))
+    ap.add_argument("--env", action="append", default=[], metavar="NAME=VALUE",
+                    help="an environment variable of this tree's run only (e.g. LD_PRELOAD=...), repeatable")
     a = ap.parse_args(argv)
-    report = {"ref": str(a.ref), "cycles": a.cycles, "seeds": {}}
+    report = {"ref": str(a.ref), "cycles": a.cycles, "env": a.env, "command": " ".join(sys.argv), "seeds": {}}
     for seed in a.seeds:
-        new = run(ROOT, a.out / f"new_s{seed}", seed, a.cycles, dict(os.environ))
+        new = run(ROOT, a.out / f"new_s{seed}", seed, a.cycles,
+                  dict(os.environ, **yadeenv.malloc_preload(), **dict(kv.split("=", 1) for kv in a.env)))
         ref = run(a.ref.resolve(), a.out / f"ref_s{seed}", seed, a.cycles, dict(os.environ))
         report["seeds"][seed] = r = compare(new, ref)
         print(f"seed {seed}: bit-identical {r['bit_identical']} ({r['datasets']} datasets; differing: "

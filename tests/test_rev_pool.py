@@ -25,9 +25,14 @@ def inline_run():
 
 
 def test_two_local_workers_bit_identical_to_one_process(inline_run):
+    """Also: the local workers run on jemalloc (yadeenv.malloc_preload), the inline pool on this
+    process's glibc malloc, and the allocator changes no bit."""
     from fvm.material import Material
     with Pool(testing.test_config(), backend="local", n_workers=2) as pool:
         assert isinstance(pool, Material)
+        for pid in pool.worker_pids():
+            assert "libjemalloc" in Path(f"/proc/{pid}/maps").read_text()
+        assert "libjemalloc" not in Path("/proc/self/maps").read_text()
         stresses, diag = testing.run_scenario(pool)
         assert [z.tolist() for z in pool.zones] == [[0], [1, 2]]   # equal stresses: dealt 0, 1, 1
         t = pool.timing()   # a worker cannot have been busy longer than the host waited for it
@@ -266,3 +271,16 @@ def test_compaction_floor_sets_the_compaction_stress_and_the_key_only_where_it_a
     assert default.packing_key(high, 0.7, 1) == floor0.packing_key(high, 0.7, 1)
     with pytest.raises(ValueError, match="compaction_floor"):
         testing.test_config(compaction_floor=-1.0)
+
+
+def test_malloc_preload_names_the_allocator_and_refuses_a_missing_one(tmp_path):
+    from rev_yade.dem import yadeenv
+    jemalloc = yadeenv.MALLOCS["jemalloc"]
+    assert yadeenv.malloc_preload({}) == {"LD_PRELOAD": jemalloc}
+    assert yadeenv.malloc_preload({"LD_PRELOAD": "/x.so"}) == {"LD_PRELOAD": f"{jemalloc}:/x.so"}
+    assert yadeenv.malloc_preload({"REV_YADE_MALLOC": "system"}) == {}
+    lib = tmp_path / "libother.so"
+    lib.write_bytes(b"")
+    assert yadeenv.malloc_preload({"REV_YADE_MALLOC": str(lib)}) == {"LD_PRELOAD": str(lib)}
+    with pytest.raises(ValueError, match="REV_YADE_MALLOC='tcmalloc'"):
+        yadeenv.malloc_preload({"REV_YADE_MALLOC": "tcmalloc"})

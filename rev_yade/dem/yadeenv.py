@@ -1,6 +1,6 @@
 """Import YADE safely: one OpenMP thread (``REV_YADE_OMP_THREADS`` = k for k; read once, at the
 import: benchmarks only, the pool's workers are single-thread), no stdout banner, works in spawn
-children."""
+children. ``malloc_preload``: the allocator of a worker process."""
 from __future__ import annotations
 
 import os
@@ -10,7 +10,27 @@ import sysconfig
 #: YADE's Python modules: $YADE_PY, else Debian's yade-double for this machine's multiarch triplet
 YADE_PY = (os.environ.get("YADE_PY")
            or f"/usr/lib/{sysconfig.get_config_var('MULTIARCH') or 'x86_64-linux-gnu'}/yade-double/py")
+MALLOC_ENV = "REV_YADE_MALLOC"
+_LIB = f"/usr/lib/{sysconfig.get_config_var('MULTIARCH') or 'x86_64-linux-gnu'}"
+MALLOCS = {"jemalloc": f"{_LIB}/libjemalloc.so.2", "system": None}
 _mods = None
+
+
+def malloc_preload(environ=os.environ) -> dict:
+    """``{"LD_PRELOAD": ...}`` for a process that will run YADE scenes: $REV_YADE_MALLOC names the
+    allocator, "jemalloc" (the default), "system" (glibc's: ``{}``) or the path of a malloc library;
+    an LD_PRELOAD already set is kept after it. jemalloc's size-class slabs keep a reloaded scene's
+    bodies and interactions together in memory: the same arithmetic, 1.1-1.2 x more particle-steps
+    per CPU second at 3000-7000 spheres (docs/rev_yade_results.md, "DEM step cost"). ``{}`` when
+    the default's library is missing; ValueError for a name or path that is not there."""
+    name = environ.get(MALLOC_ENV) or "jemalloc"
+    lib = MALLOCS.get(name, name)
+    if lib is None or (name == "jemalloc" and MALLOC_ENV not in environ and not os.path.isfile(lib)):
+        return {}
+    if not os.path.isfile(lib):
+        raise ValueError(f"{MALLOC_ENV}={name!r}: no such library {lib!r} (\"jemalloc\", \"system\" or the path "
+                         f"of a malloc library; jemalloc: apt-get install libjemalloc2)")
+    return {"LD_PRELOAD": os.pathsep.join(p for p in (lib, environ.get("LD_PRELOAD")) if p)}
 
 
 def load():

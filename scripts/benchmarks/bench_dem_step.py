@@ -23,7 +23,8 @@ inside ``O.step()``, so loading and warm-up steps are left out): instructions pe
 inclusive, of each engine and functor: deterministic, whatever else the machine runs.
 ``--throughput``: one process per run (load, warm-up, timed steps), this tree and TREE (``git
 archive`` of another commit; its rev_yade loads the packing with its own engine settings)
-alternating, ratios per round, medians. TREE's workers run from TREE (``python -m`` and ``-c``
+alternating, ratios per round, medians. This tree's runs are on its workers' allocator (jemalloc),
+TREE's on glibc's unless ``--ref-env LD_PRELOAD=...``. TREE's workers run from TREE (``python -m`` and ``-c``
 put the working directory first on sys.path).
 """
 from __future__ import annotations
@@ -230,8 +231,11 @@ def apply_variant(O, v: str) -> None:
 
 def run_child(job: dict, tree: str | None = None, valgrind: str | None = None) -> dict:
     """Run `child` in a fresh process (TREE's rev_yade if given), under callgrind if ``valgrind``
-    (its output file)."""
+    (its output file). This tree's runs get the allocator its local workers get
+    (`yadeenv.malloc_preload`), TREE's none; ``job["env"]`` (NAME=VALUE strings) on top."""
     import pickle
+
+    from rev_yade.dem import yadeenv
     with tempfile.TemporaryDirectory() as d:
         f = Path(d) / "job.pkl"
         f.write_bytes(pickle.dumps(job))
@@ -239,7 +243,8 @@ def run_child(job: dict, tree: str | None = None, valgrind: str | None = None) -
         if valgrind:
             cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={valgrind}",
                    "--toggle-collect=yade::pyOmega::step()"] + cmd
-        env = dict(os.environ, OMP_NUM_THREADS="1", **({"PYTHONPATH": tree} if tree else {}))
+        own = {"PYTHONPATH": tree} if tree else yadeenv.malloc_preload()   # this tree: its workers' allocator
+        env = dict(os.environ, OMP_NUM_THREADS="1", **own, **dict(kv.split("=", 1) for kv in job.get("env", ())))
         out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tree or os.getcwd())
         lines = [x for x in out.stdout.splitlines() if x.startswith("{")]
         if out.returncode or not lines:
@@ -319,7 +324,8 @@ def callgrind(cases, states, tree=None, variants=(), steps=40) -> list[dict]:
     return out
 
 
-def throughput(cases, states, ref: str, rounds: int, variants=(), ref_variants=(), out=None, save=None) -> list[dict]:
+def throughput(cases, states, ref: str, rounds: int, variants=(), ref_variants=(), out=None, save=None,
+               env=(), ref_env=()) -> list[dict]:
     """Particle-steps per CPU second, this tree and REF alternating (one process each), paired;
     ``variants`` / ``ref_variants`` (apply_variant) over this tree's / REF's loaded scene. ``out``:
     a list the rows are appended to as they come (main writes it after each)."""
@@ -330,7 +336,8 @@ def throughput(cases, states, ref: str, rounds: int, variants=(), ref_variants=(
             runs = {"new": [], "ref": []}
             for k in range(rounds):
                 for name, tree in (("ref", ref), ("new", None)) if k % 2 else (("new", None), ("ref", ref)):
-                    runs[name].append(run_child(dict(j, variants=ref_variants if tree else variants), tree))
+                    runs[name].append(run_child(dict(j, variants=ref_variants if tree else variants,
+                                                     env=ref_env if tree else env), tree))
                 rate = {x: runs[x][-1]["particle_steps_per_cpu_s"] for x in runs}
                 print(f"{case} {state} round {k}: new {rate['new']:.4g}, ref {rate['ref']:.4g} -> "
                       f"x{rate['new'] / rate['ref']:.3f}; load {os.getloadavg()[0]:.1f}", flush=True)
@@ -463,6 +470,9 @@ def main():
     ap.add_argument("--variant", action="append", default=[], help="engine setting over the loaded scene's "
                     "(apply_variant), repeatable")
     ap.add_argument("--ref-variant", action="append", default=[], help="--throughput: the same over TREE's scene")
+    ap.add_argument("--env", action="append", default=[], metavar="NAME=VALUE", help="--throughput: an "
+                    "environment variable of this tree's runs (e.g. LD_PRELOAD=...), repeatable")
+    ap.add_argument("--ref-env", action="append", default=[], metavar="NAME=VALUE", help="the same for TREE's runs")
     ap.add_argument("--out", default="runs/bench/dem_step.json")
     ap.add_argument("--ab", choices=("sorted", "hugepages"), help="two scenes from the same bytes in one "
                     "process, stepped alternately (ab_child)")
@@ -489,7 +499,8 @@ def main():
             ap.error("--throughput needs --ref TREE")
         res["throughput"] = []
         throughput(cases, states, a.ref, a.rounds, a.variant, a.ref_variant, res["throughput"],
-                   lambda: Path(a.out).parent.mkdir(parents=True, exist_ok=True) or Path(a.out).write_text(json.dumps(res)))
+                   lambda: Path(a.out).parent.mkdir(parents=True, exist_ok=True) or Path(a.out).write_text(json.dumps(res)),
+                   a.env, a.ref_env)
     if a.ab:
         res["ab"] = ab(cases, a.ab, a.rounds)
     res["load_end"] = os.getloadavg()

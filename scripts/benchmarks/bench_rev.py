@@ -11,7 +11,8 @@ the workers while the FVM host steps a small DEM column, vs raw YADE stepping th
 (`raw_parallel`, the like-for-like baseline on the same cores).
 
 Default mode (`overhead`): raw YADE in a subprocess vs a local pool of 1 worker, 2 raw processes
-vs 2 workers, at each n_sub, rounds interleaved, medians of per-round ratios; wall clock and per
+vs 2 workers, at each n_sub, rounds interleaved (the raw processes on the workers' allocator,
+`yadeenv.malloc_preload`), medians of per-round ratios; wall clock and per
 CPU second (workers + host), so that a loaded machine still gives the work ratio. `--ref TREE`
 adds a 1-worker pool whose workers run TREE's rev_yade (e.g. `git archive` of an earlier commit):
 a change's own gain, in the same run. `--dem SCENE` (issue 16 item 6): raw DEM steps/s of one
@@ -35,6 +36,7 @@ os.environ["OMP_NUM_THREADS"] = "1"
 
 from rev_yade import Pool, testing  # noqa: E402
 from rev_yade.dem.packing import load_or_prepare  # noqa: E402
+from rev_yade.dem import yadeenv  # noqa: E402
 
 
 def cpu_seconds(pid: int) -> float:
@@ -177,7 +179,7 @@ def raw_parallel(cfg, blobs_per_process, steps_per_process, warm=5, grad=None, d
             f.write_bytes(pickle.dumps((cfg, blobs, steps, start, warm, grad)))
             procs.append(subprocess.Popen([sys.executable, __file__, "--raw-child", str(f)], stdout=subprocess.PIPE,
                                           stderr=subprocess.DEVNULL, text=True,
-                                          env=dict(os.environ, OMP_NUM_THREADS="1")))
+                                          env=dict(os.environ, OMP_NUM_THREADS="1", **yadeenv.malloc_preload())))
         lines = [p.communicate()[0].strip().splitlines()[-1].split() for p in procs]
     if cpu is not None:    # particle-steps per CPU second: all processes' work over all their CPU time
         cpu.append(float(sum(float(x[1]) for x in lines) / sum(float(x[2]) for x in lines)))
@@ -191,7 +193,6 @@ def dem_child(job: str) -> None:
     (cyclic), ``steps`` timed DEM steps after 30 untimed ones; print a JSON line."""
     import pickle
 
-    from rev_yade.dem import yadeenv
     from rev_yade.dem.scene import Rev
     with open(job, "rb") as f:
         cfg, blob, steps, rate, verlet, rotations = pickle.load(f)

@@ -27,7 +27,9 @@ if [ -f "$OUT/checkpoint.npz" ] || [ -f "$OUT/checkpoint.pkl" ]; then   # .pkl: 
 else
     ARGS=(run "$CONFIG" --out "$OUT" --set 'material.backend="mpi"')
 fi
-mpiexec -n "${SLURM_NTASKS:-11}" "$PYTHON" -m fvm "${ARGS[@]}" &
+# the ranks' allocator, as the local workers' (jemalloc unless $REV_YADE_MALLOC says otherwise; rev_yade.dem.yadeenv)
+PRELOAD=$("$PYTHON" -c 'from rev_yade.dem import yadeenv; print(yadeenv.malloc_preload().get("LD_PRELOAD", ""))')
+LD_PRELOAD=$PRELOAD mpiexec -x LD_PRELOAD -n "${SLURM_NTASKS:-11}" "$PYTHON" -m fvm "${ARGS[@]}" &
 MPI=$!
 trap 'kill -USR1 $MPI' USR1         # mpiexec passes SIGUSR1 to every rank; rank 0 checkpoints
 wait $MPI

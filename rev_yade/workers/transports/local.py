@@ -1,6 +1,7 @@
-"""Backend 'local': one single-thread ``python -m rev_yade.workers local`` subprocess per worker,
-length-prefixed pickles over its stdin/stdout (its stderr is the host's). A worker that dies is
-noticed at once (end of file on its pipe); the host polls, so it can time out."""
+"""Backend 'local': one single-thread ``python -m rev_yade.workers local`` subprocess per worker (on
+jemalloc: ``yadeenv.malloc_preload``), length-prefixed pickles over its stdin/stdout (its stderr is
+the host's). A worker that dies is noticed at once (end of file on its pipe); the host polls, so it
+can time out."""
 from __future__ import annotations
 
 import os
@@ -13,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 
+from ...dem import yadeenv
 from ..worker import serve
 from . import ignore_host_signals, worker_count
 
@@ -44,7 +46,7 @@ class LocalTransport:
     def __init__(self, wid: int, launcher: str | None = None):
         self.wid = wid
         argv, extra = command(launcher)
-        env = dict(os.environ, OMP_NUM_THREADS="1", **extra)
+        env = dict(os.environ, OMP_NUM_THREADS="1", **yadeenv.malloc_preload(), **extra)
         self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, bufsize=0)
         self.pid = self.proc.pid
         self.fd_out, self.fd_in = self.proc.stdin.fileno(), self.proc.stdout.fileno()
