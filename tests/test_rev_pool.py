@@ -32,7 +32,8 @@ def test_two_local_workers_bit_identical_to_one_process(inline_run):
         assert isinstance(pool, Material)
         for pid in pool.worker_pids():
             assert "libjemalloc" in Path(f"/proc/{pid}/maps").read_text()
-        assert "libjemalloc" not in Path("/proc/self/maps").read_text()
+        assert "libjemalloc" not in Path("/proc/self/maps").read_text(), "run pytest without LD_PRELOAD: the test " \
+            "compares workers on jemalloc with an inline pool on glibc's malloc"
         stresses, diag = testing.run_scenario(pool)
         assert [z.tolist() for z in pool.zones] == [[0], [1, 2]]   # equal stresses: dealt 0, 1, 1
         t = pool.timing()   # a worker cannot have been busy longer than the host waited for it
