@@ -7,11 +7,10 @@ import os
 import sys
 import sysconfig
 
-#: YADE's Python modules: $YADE_PY, else Debian's yade-double for this machine's multiarch triplet
-YADE_PY = (os.environ.get("YADE_PY")
-           or f"/usr/lib/{sysconfig.get_config_var('MULTIARCH') or 'x86_64-linux-gnu'}/yade-double/py")
+_LIB = f"/usr/lib/{sysconfig.get_config_var('MULTIARCH') or 'x86_64-linux-gnu'}"   # this machine's multiarch
+#: YADE's Python modules: $YADE_PY, else Debian's yade-double
+YADE_PY = os.environ.get("YADE_PY") or f"{_LIB}/yade-double/py"
 MALLOC_ENV = "REV_YADE_MALLOC"
-_LIB = f"/usr/lib/{sysconfig.get_config_var('MULTIARCH') or 'x86_64-linux-gnu'}"
 MALLOCS = {"jemalloc": f"{_LIB}/libjemalloc.so.2", "system": None}
 _mods = None
 
@@ -23,9 +22,9 @@ def malloc_preload(environ=os.environ) -> dict:
     bodies and interactions together in memory: the same arithmetic, 1.1-1.2 x more particle-steps
     per CPU second at 3000-7000 spheres (docs/rev_yade_results.md, "DEM step cost"). ``{}`` when
     the default's library is missing; ValueError for a name or path that is not there."""
-    name = environ.get(MALLOC_ENV) or "jemalloc"
-    lib = MALLOCS.get(name, name)
-    if lib is None or (name == "jemalloc" and MALLOC_ENV not in environ and not os.path.isfile(lib)):
+    name = environ.get(MALLOC_ENV)
+    lib = MALLOCS.get(name or "jemalloc", name)
+    if lib is None or (not name and not os.path.isfile(lib)):
         return {}
     if not os.path.isfile(lib):
         raise ValueError(f"{MALLOC_ENV}={name!r}: no such library {lib!r} (\"jemalloc\", \"system\" or the path "

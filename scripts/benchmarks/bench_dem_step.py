@@ -88,16 +88,19 @@ def packing_bytes(case: str) -> tuple[bytes, dict]:
     return scene.read_bytes(), big.to_dict()   # as stored: a tree loads them its own way
 
 
-def tile(rev, k: int, relax: int = 3000) -> bytes:
+def tile(rev, k: int, relax: int = 3000, order=None) -> bytes:
     """A periodic REV tiled k x k x k into a cell k times its size: spheres at the same positions
     in every copy (their contacts rebuilt by the collider, shear histories lost), relaxed for
-    ``relax`` DEM steps at rest -> scene bytes (its meta as the packing's, n updated)."""
+    ``relax`` DEM steps at rest -> scene bytes (its meta as the packing's, n updated). ``order``:
+    the spheres' indices in the order they get their new ids (default: as stored)."""
     from rev_yade.dem.common import engines, materials, matrix3 as _m3, to_numpy3 as _np3, yade as _y
     y = _y()
     O = y.O
     rev.activate()
     h = _np3(O.cell.hSize)
     x, r, meta, dt = rev.positions(h), rev.radius, dict(rev.meta), O.dt
+    if order is not None:
+        x, r = x[order], r[order]
     shift = np.array([(i, j, m) for i in range(k) for j in range(k) for m in range(k)], float) @ h.T
     x = (x[None] + shift[:, None]).reshape(-1, 3)
     sid = O.addScene()

@@ -1,7 +1,7 @@
 """Does a spatial order of the sphere ids make a large REV's DEM step cheaper (issue 24)? Two
-scenes rebuilt from the same positions of a bench case's packing (contacts rebuilt by the
-collider, shear histories lost, 3000 steps at rest): the spheres in the stored order, and sorted
-along a Morton curve of their cell coordinates. Then particle-steps per CPU second of each, one
+scenes rebuilt from the same positions of a bench case's packing by `bench_dem_step.tile` (contacts
+rebuilt by the collider, shear histories lost, 3000 steps at rest): the spheres in the stored order,
+and sorted along a Morton curve of their cell coordinates. Then particle-steps per CPU second of each, one
 process per run, alternating (`bench_dem_step.run_child`).
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/probes/rev_sphere_order.py p3000 build
@@ -12,7 +12,6 @@ GEOMS_CACHE must hold bench_dem_step's packings). Scenes are kept in runs/sphere
 """
 from __future__ import annotations
 
-import json
 import pickle
 import sys
 from pathlib import Path
@@ -36,30 +35,18 @@ def morton_order(x: np.ndarray, h: np.ndarray, bits: int = 10) -> np.ndarray:
     return np.argsort(code, kind="stable")
 
 
-def build(case: str, order: str, relax: int = 3000) -> tuple[bytes, dict]:
+def build(case: str, order: str) -> tuple[bytes, dict]:
+    """(scene bytes, RevConfig fields) of a case's packing rebuilt by `bench_dem_step.tile`
+    (k = 1), its spheres in the stored order or along a Morton curve."""
     from rev_yade.config import RevConfig
-    from rev_yade.dem.common import engines, materials, matrix3, to_numpy3, yade
+    from rev_yade.dem.common import to_numpy3, yade
     from rev_yade.dem.scene import Rev
     blob, config = bench.packing_bytes(case)
     cfg = RevConfig(**{k: v for k, v in config.items() if k in RevConfig.__dataclass_fields__})
     rev = Rev.from_bytes(cfg, blob, damping=cfg.damping)
-    y = yade()
-    O = y.O
-    h = to_numpy3(O.cell.hSize)
-    x, r, dt, meta = rev.positions(h), rev.radius, O.dt, dict(rev.meta)
-    idx = morton_order(x, h) if order == "morton" else np.arange(len(x))
-    O.switchToScene(O.addScene())
-    O.periodic = True
-    O.cell.hSize = matrix3(h)
-    grain, _ = materials(cfg)
-    O.materials.append(grain)
-    for i in idx:
-        O.bodies.append(y.utils.sphere(y.Vector3(*x[i]), float(r[i]), material=grain))
-    O.engines = engines(cfg)
-    O.dt = dt
-    O.run(relax, True)
-    O.tags["rev_meta"] = json.dumps(meta)
-    return bytes(O.sceneToString()), config
+    rev.activate()
+    h = to_numpy3(yade().O.cell.hSize)
+    return bench.tile(rev, 1, order=morton_order(rev.positions(h), h) if order == "morton" else None), config
 
 
 def main(argv: list[str]) -> None:
