@@ -24,6 +24,7 @@ import time
 import numpy as np
 
 from fvm.lab import element_test as et
+from rev_yade.config import COMPACTION_FLOOR
 
 from . import rows as rowfile
 
@@ -53,20 +54,21 @@ def _ratio(v, p0):
     return None if v is None else v / p0
 
 
-def job(n, model, scale, recipe, boundary, seed, zone, e0, inertial, damping, preshear=0, max_strain=0.05):
+def job(n, model, scale, recipe, boundary, seed, zone, e0, inertial, damping, preshear=0, floor=COMPACTION_FLOOR,
+        max_strain=0.05):
     from rev_yade import Pool
     from rev_yade.config import RevConfig
     from rev_yade.dem.packing import load_or_prepare
     from rev_yade.dem.structure import fabric
     t0 = time.time()
     cfg = RevConfig(n_particles=n, model=model, scale=scale, seed=seed, compaction=recipe, boundary=boundary,
-                    damping=damping, preshear=preshear)
+                    damping=damping, preshear=preshear, compaction_floor=floor)
     sigma_v = GAMMA_BUOYANT * ZONE_DEPTH[zone]
     p0 = sigma_v * 2 / 3
     goal = np.diag([-0.5 * sigma_v, -0.5 * sigma_v, -sigma_v])
     rev, _ = load_or_prepare(cfg, goal, e0, seed)
     row = dict(n=n, model=model, scale=scale, recipe=recipe, boundary=boundary, seed=seed, zone=zone, e0=e0,
-               sigma_v=sigma_v, inertial_number=inertial, damping=damping, preshear=preshear,
+               sigma_v=sigma_v, inertial_number=inertial, damping=damping, preshear=preshear, compaction_floor=floor,
                packing=rev.meta["identity"],
                fabric=fabric(rev))
     rate = inertial * math.sqrt(p0 / cfg.density) / cfg.d50
@@ -91,13 +93,20 @@ def packing_fabric(row) -> dict:
     from rev_yade.dem.structure import fabric
     cfg = RevConfig(n_particles=row["n"], model=row["model"], scale=row["scale"], seed=row["seed"],
                     compaction=row["recipe"], boundary=row["boundary"], damping=row["damping"],
-                    preshear=row.get("preshear", 0))
+                    preshear=row.get("preshear", 0), compaction_floor=row.get("compaction_floor", COMPACTION_FLOOR))
     return fabric(Rev.from_bytes(cfg, find(cfg, row["packing"]["key"])[0]))
 
 
 def key(row) -> tuple:
-    return tuple(row.get(k, 0) for k in ("n", "model", "scale", "recipe", "boundary", "seed", "zone", "e0",
-                                         "inertial_number", "damping", "preshear"))
+    return (*(row.get(k, 0) for k in ("n", "model", "scale", "recipe", "boundary", "seed", "zone", "e0",
+                                      "inertial_number", "damping", "preshear")),
+            row.get("compaction_floor", COMPACTION_FLOOR))
+
+
+def floor_note(row) -> str:
+    """', floor X kPa' where the row's packings were compacted at another floor than the engine's default."""
+    floor = row.get("compaction_floor", COMPACTION_FLOOR)
+    return "" if floor == COMPACTION_FLOOR else f", floor {floor / 1e3:g} kPa"
 
 
 def fmt(v, spec=".3f"):
@@ -117,7 +126,8 @@ def report(rows) -> str:
         pk, fb = r["packing"], r["fabric"]
         lines.append(f"| {r['zone']} ({r['sigma_v'] / 1e3:.3g} kPa), e0 {r['e0']} | {r['n']}, "
                      f"{r['model']} x {r['scale']:g}, "
-                     f"{r['recipe']}{' + %d pre-shear' % r['preshear'] if r.get('preshear') else ''}, {r['boundary']}, "
+                     f"{r['recipe']}{' + %d pre-shear' % r['preshear'] if r.get('preshear') else ''}"
+                     f"{floor_note(r)}, {r['boundary']}, "
                      f"{r['seed']} | {pk['e']:.4f} / {pk['mechanical_coordination']:.2f}"
                      f" / {fb.get('anisotropy', float('nan')):.3f} | {cells[0]} | {cells[1]} |")
     return "\n".join(lines)
@@ -136,6 +146,9 @@ def main(argv=None):
     ap.add_argument("--inertial-number", type=float, default=1e-3)
     ap.add_argument("--damping", type=float, default=0.6)
     ap.add_argument("--preshear", type=int, nargs="+", default=[0], help="RevConfig.preshear cycles")
+    ap.add_argument("--compaction-floor", type=float, default=COMPACTION_FLOOR / 1e3,
+                    help="kPa: RevConfig.compaction_floor (0: each packing compacted at its own stress, "
+                         "as the default column)")
     ap.add_argument("--max-strain", type=float, default=0.05, help="|eps_a| to stop at (a smaller one: a quick "
                                                                    "look; its rows are not those of 5 %%)")
     ap.add_argument("--jobs", type=int, default=1)
@@ -153,7 +166,8 @@ def main(argv=None):
         return
     done = {key(r) for r in rows if r.get("max_strain", 0.05) == a.max_strain}
     todo = [c for c in itertools.product(a.n, [a.model], a.scale, a.recipe, a.boundary, a.seeds, a.zones, a.e0,
-                                         [a.inertial_number], [a.damping], a.preshear) if c not in done]
+                                         [a.inertial_number], [a.damping], a.preshear,
+                                         [a.compaction_floor * 1e3]) if c not in done]
     todo = [(*c, a.max_strain) for c in todo]
     print(f"{len(todo)} jobs ({len(done)} done)", flush=True)
     rowfile.run(path, job, todo, a.jobs, lambda row: (

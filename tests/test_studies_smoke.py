@@ -184,6 +184,23 @@ def test_rev_column_states(tmp_path, capsys):
     capsys.readouterr()
     main("rev_column_states", "--out", tmp_path, "--report")
     assert "| 10 (4.66 kPa), e0 0.76 |" in capsys.readouterr().out
+    # compacted at its own stress, as the default column: the column's shipped zone 10 packing of that floor
+    main("rev_column_states", "--zones", 10, "--max-strain", 2.5e-4, "--compaction-floor", 0, "--out", tmp_path)
+    rows = [json.loads(x) for x in (tmp_path / "rows.jsonl").read_text().splitlines()]
+    assert len(rows) == 2 and rows[1]["packing"]["key"] == "8ec9fee5c899792651a4" and rows[1]["compaction_floor"] == 0
+
+
+@pytest.mark.yade
+def test_rev_calibration(tmp_path, capsys):
+    main("rev_calibration", "--porosity", 0.388, "--max-strain", 1.2e-3, "--increment", 4e-4, "--out", tmp_path)
+    rows = {r["model"]: r for r in (json.loads(x) for x in (tmp_path / "rows.jsonl").read_text().splitlines())}
+    assert sorted(rows) == ["DM04", "P2PSand", "REV N 300 x 100"]
+    assert abs(rows["REV N 300 x 100"]["packing"]["e"] - 0.634) < 0.01      # the porosity asked for, n 0.388
+    for r in rows.values():
+        assert finite(r["eta_peak"], r["E50"], r["eps_v_end"]) and r["q_peak"] > 0
+    capsys.readouterr()
+    main("rev_calibration", "--out", tmp_path, "--report")
+    assert "| 0.634 (0.388) | DM04 |" in capsys.readouterr().out and (tmp_path / "calibration.png").stat().st_size > 0
 
 
 @pytest.mark.yade
@@ -211,6 +228,28 @@ def test_dem_column_variants(tmp_path):
     key = named.split()[1]   # the top zone's packing: shipped, so the smoke run loaded it
     assert named.startswith("0: ") and list((REPO / "data" / "packings").glob(f"{key}*.scene.gz")), named
     assert finite(*metrics["final p'/p'0 (bottom to top)"], metrics["top zone max |eps_a| (%)"])
+
+
+@pytest.mark.yade
+def test_rev_replay_column_replays_the_columns_own_rev(tmp_path, capsys):
+    """The one-zone DEM column for 0.02 s, then its zone replayed decoupled on the same REV: the very
+    packing the column loaded, and the column's p' again (within 1e-3 p'0 at the start: the replay
+    starts from the packing, the column's first row after its equilibrium steps; within 1 % after it:
+    the run's rate held over each row's 10 steps, not step by step)."""
+    from fvm.app import run
+    from fvm.io.plots import provenance
+    from fvm.io import results
+    column = run.run(REPO / "configs/column_default_dem.toml", tmp_path / "col", figures=False,
+                     overrides=[*ONE_DEM_ZONE, "run.duration=0.02", "material.workers=1"])
+    main("rev_replay_column", column, "--zones", 0, "--out", tmp_path / "replay")
+    (row,) = [json.loads(x) for x in (tmp_path / "replay" / "rows.jsonl").read_text().splitlines()]
+    (origin,) = provenance(results.read(column / "results.h5"))
+    assert row["packing"]["key"] == origin["key"] and len(row["p"]) == len(row["column_p"]) > 3
+    p, own = np.array(row["p"]), np.array(row["column_p"])
+    assert np.abs(p - own).max() < 0.01 * own[0] and abs(p[0] - own[0]) < 1e-3 * own[0]
+    capsys.readouterr()
+    main("rev_replay_column", "--out", tmp_path / "replay", "--report")
+    assert "| 0 | 300, x100, k0, 1; " + origin["key"][:8] in capsys.readouterr().out
 
 
 @pytest.mark.yade
