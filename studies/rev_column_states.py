@@ -9,7 +9,7 @@ if p' rises after it), and the response: 'dilative' (p' never below 0.9 p'0 and 
 
     OMP_NUM_THREADS=1 .venv/bin/python -m studies.rev_column_states --n 300 1000 --seeds 1 2 3 \
         [--zones 1 5 10] [--scale 100] [--model 1] [--recipe k0 isotropic] [--boundary periodic] \
-        [--e0 0.76] [--jobs 2] [--out runs/column_states]
+        [--e0 0.76] [--compaction-floor 0] [--compaction-rolling scaled full] [--jobs 2] [--out runs/column_states]
     ... --report          # the markdown table of what runs/column_states holds
 """
 from __future__ import annotations
@@ -55,20 +55,21 @@ def _ratio(v, p0):
 
 
 def job(n, model, scale, recipe, boundary, seed, zone, e0, inertial, damping, preshear=0, floor=COMPACTION_FLOOR,
-        max_strain=0.05):
+        rolling="scaled", max_strain=0.05):
     from rev_yade import Pool
     from rev_yade.config import RevConfig
     from rev_yade.dem.packing import load_or_prepare
     from rev_yade.dem.structure import fabric
     t0 = time.time()
     cfg = RevConfig(n_particles=n, model=model, scale=scale, seed=seed, compaction=recipe, boundary=boundary,
-                    damping=damping, preshear=preshear, compaction_floor=floor)
+                    damping=damping, preshear=preshear, compaction_floor=floor, compaction_rolling=rolling)
     sigma_v = GAMMA_BUOYANT * ZONE_DEPTH[zone]
     p0 = sigma_v * 2 / 3
     goal = np.diag([-0.5 * sigma_v, -0.5 * sigma_v, -sigma_v])
     rev, _ = load_or_prepare(cfg, goal, e0, seed)
     row = dict(n=n, model=model, scale=scale, recipe=recipe, boundary=boundary, seed=seed, zone=zone, e0=e0,
                sigma_v=sigma_v, inertial_number=inertial, damping=damping, preshear=preshear, compaction_floor=floor,
+               compaction_rolling=cfg.compaction_rolling,
                packing=rev.meta["identity"],
                fabric=fabric(rev))
     rate = inertial * math.sqrt(p0 / cfg.density) / cfg.d50
@@ -93,20 +94,22 @@ def packing_fabric(row) -> dict:
     from rev_yade.dem.structure import fabric
     cfg = RevConfig(n_particles=row["n"], model=row["model"], scale=row["scale"], seed=row["seed"],
                     compaction=row["recipe"], boundary=row["boundary"], damping=row["damping"],
-                    preshear=row.get("preshear", 0), compaction_floor=row.get("compaction_floor", COMPACTION_FLOOR))
+                    preshear=row.get("preshear", 0), compaction_floor=row.get("compaction_floor", COMPACTION_FLOOR),
+                    compaction_rolling=row.get("compaction_rolling", "scaled"))
     return fabric(Rev.from_bytes(cfg, find(cfg, row["packing"]["key"])[0]))
 
 
 def key(row) -> tuple:
     return (*(row.get(k, 0) for k in ("n", "model", "scale", "recipe", "boundary", "seed", "zone", "e0",
                                       "inertial_number", "damping", "preshear")),
-            row.get("compaction_floor", COMPACTION_FLOOR))
+            row.get("compaction_floor", COMPACTION_FLOOR), row.get("compaction_rolling", "scaled"))
 
 
-def floor_note(row) -> str:
-    """', floor X kPa' where the row's packings were compacted at another floor than the engine's default."""
-    floor = row.get("compaction_floor", COMPACTION_FLOOR)
-    return "" if floor == COMPACTION_FLOOR else f", floor {floor / 1e3:g} kPa"
+def prep_note(row) -> str:
+    """How the row's packings were compacted where not as the engine's default: another floor, other rolling."""
+    floor, rolling = row.get("compaction_floor", COMPACTION_FLOOR), row.get("compaction_rolling", "scaled")
+    return ("" if floor == COMPACTION_FLOOR else f", floor {floor / 1e3:g} kPa") + \
+        ("" if rolling == "scaled" else f", rolling {rolling} while compacting")
 
 
 def fmt(v, spec=".3f"):
@@ -127,7 +130,7 @@ def report(rows) -> str:
         lines.append(f"| {r['zone']} ({r['sigma_v'] / 1e3:.3g} kPa), e0 {r['e0']} | {r['n']}, "
                      f"{r['model']} x {r['scale']:g}, "
                      f"{r['recipe']}{' + %d pre-shear' % r['preshear'] if r.get('preshear') else ''}"
-                     f"{floor_note(r)}, {r['boundary']}, "
+                     f"{prep_note(r)}, {r['boundary']}, "
                      f"{r['seed']} | {pk['e']:.4f} / {pk['mechanical_coordination']:.2f}"
                      f" / {fb.get('anisotropy', float('nan')):.3f} | {cells[0]} | {cells[1]} |")
     return "\n".join(lines)
@@ -149,6 +152,8 @@ def main(argv=None):
     ap.add_argument("--compaction-floor", type=float, default=COMPACTION_FLOOR / 1e3,
                     help="kPa: RevConfig.compaction_floor (0: each packing compacted at its own stress, "
                          "as the default column)")
+    ap.add_argument("--compaction-rolling", nargs="+", default=["scaled"],
+                    help="RevConfig.compaction_rolling: scaled (mu_r mu_c / mu), zero, full (mu_r) or a number")
     ap.add_argument("--max-strain", type=float, default=0.05, help="|eps_a| to stop at (a smaller one: a quick "
                                                                    "look; its rows are not those of 5 %%)")
     ap.add_argument("--jobs", type=int, default=1)
@@ -167,7 +172,7 @@ def main(argv=None):
     done = {key(r) for r in rows if r.get("max_strain", 0.05) == a.max_strain}
     todo = [c for c in itertools.product(a.n, [a.model], a.scale, a.recipe, a.boundary, a.seeds, a.zones, a.e0,
                                          [a.inertial_number], [a.damping], a.preshear,
-                                         [a.compaction_floor * 1e3]) if c not in done]
+                                         [a.compaction_floor * 1e3], a.compaction_rolling) if c not in done]
     todo = [(*c, a.max_strain) for c in todo]
     print(f"{len(todo)} jobs ({len(done)} done)", flush=True)
     rowfile.run(path, job, todo, a.jobs, lambda row: (
