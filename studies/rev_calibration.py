@@ -16,6 +16,7 @@ dilatancy rate -d eps_v / d eps_a.
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import pathlib
 import time
@@ -46,9 +47,10 @@ def summarise(r) -> dict:
                 curve=dict(eps_a=r.eps_a[::step].tolist(), q=r.q[::step].tolist(), eps_v=r.eps_v[::step].tolist()))
 
 
-def spec(e0: float, increment: float, max_strain: float, dt: float | None = None) -> et.ElementTest:
+def spec(e0: float, increment: float, max_strain: float, dt: float = 1.0) -> et.ElementTest:
+    """dt (s per step) matters to the REVs only: the models are rate-independent."""
     return et.ElementTest(kind="triaxial", drainage="drained", p0=SIGMA_3, max_strain=max_strain,
-                          strain_increment=increment, zone_data={"void_ratio": e0}, **({"dt": dt} if dt else {}))
+                          strain_increment=increment, dt=dt, zone_data={"void_ratio": e0})
 
 
 def rev_job(n, scale, seed, e0, increment, max_strain, inertial):
@@ -122,20 +124,13 @@ def main(argv=None):
         return
     done = {key(r) for r in rows}
     e0s = [round(n / (1 - n), 4) for n in a.porosity]
-    for e0 in e0s:
-        for name in ("DM04", "P2PSand"):
-            if (name, 0, e0) not in done:
-                rowfile.append(path, peer_job(name, e0, a.increment, a.max_strain))
-    for n in a.n:
-        for seed in a.seeds:
-            for e0 in e0s:
-                if (f"REV N {n} x {a.scale:g}", seed, e0) in done:
-                    continue
-                row = rev_job(n, a.scale, seed, e0, a.increment, a.max_strain, a.inertial_number)
-                rowfile.append(path, row)
-                print(f"{row['model']} seed {seed} e0 {e0}: q/p' peak {row['eta_peak']:.3f} at "
-                      f"{100 * row['eps_a_peak']:.1f} %, eps_v end {100 * row['eps_v_end']:+.2f} %; {row['wall_s']:.0f} s",
-                      flush=True)
+    rowfile.run(path, peer_job, [(name, e0, a.increment, a.max_strain) for e0 in e0s for name in ("DM04", "P2PSand")
+                                 if (name, 0, e0) not in done])
+    rowfile.run(path, rev_job, [(n, a.scale, seed, e0, a.increment, a.max_strain, a.inertial_number)
+                                for n, seed, e0 in itertools.product(a.n, a.seeds, e0s)
+                                if (f"REV N {n} x {a.scale:g}", seed, e0) not in done],
+                say=lambda r: f"{r['model']} seed {r['seed']} e0 {r['e0']}: q/p' peak {r['eta_peak']:.3f} at "
+                              f"{100 * r['eps_a_peak']:.1f} %, eps_v end {100 * r['eps_v_end']:+.2f} %; {r['wall_s']:.0f} s")
 
 
 if __name__ == "__main__":

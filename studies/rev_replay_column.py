@@ -15,24 +15,31 @@ the column, so where it differs from the column's, the difference is the REV's.
 from __future__ import annotations
 
 import argparse
+import functools
 import itertools
 import json
 import pathlib
 import time
+import tomllib
 
 import numpy as np
 
+from fvm.io import results
+from fvm.io.plots import provenance
 from fvm.material import measures as ms
 
 from . import rows as rowfile
 
 
-def column_history(run_dir: pathlib.Path) -> dict:
-    import h5py
-    with h5py.File(run_dir / "results.h5", "r") as f:
-        return dict(time=f["time"][:], strain=f["zones/strain"][:], stress=f["zones/effective_stress"][:],
-                    every=int(f.attrs["record_every_steps"]), config=f.attrs["config"],
-                    provenance=json.loads(f.attrs.get("provenance", "[]")))
+@functools.lru_cache(maxsize=None)
+def history(run: str) -> dict:
+    """A DEM column run's results.h5 (`fvm.io.results.read`), read once per process."""
+    return results.read(pathlib.Path(run) / "results.h5")
+
+
+def column_q(run: str, zone: int) -> np.ndarray:
+    """The column zone's signed deviator q(t) (Pa, compression positive)."""
+    return ms.triaxial_deviator(history(run)["zones/effective_stress"][:, zone])
 
 
 def zone_rates(t: np.ndarray, strain: np.ndarray, zone: int) -> np.ndarray:
@@ -52,37 +59,35 @@ def column_goal(cfg, key: str):
     return None
 
 
-def job(run_dir, zone, n, scale, recipe, seed, boundary, model=1):
+def job(run, zone, n, scale, recipe, seed, boundary, model=1):
     import dataclasses
 
     from fvm.spec import config as cfgmod
     from rev_yade.engine import RevEngine, initial_void_ratio
     from rev_yade.dem.packing import load_or_prepare
     t0 = time.time()
-    h = column_history(pathlib.Path(run_dir))
-    table = cfgmod.parse(__import__("tomllib").loads(h["config"]), text=h["config"]).material
+    h = history(run)
+    text = h["attrs"]["config"]
+    table = cfgmod.parse(tomllib.loads(text), text=text).material
     e0 = initial_void_ratio(table)
     # the run's own REV config (compaction floor, damping, ...) with the candidate's size and recipe over it
     cfg = dataclasses.replace(RevEngine._rev_config(table), n_particles=n, model=model, scale=scale, seed=seed,
                               compaction=recipe, boundary=boundary)
-    goal = column_goal(cfg, h["provenance"][zone]["key"])
+    stress, every = h["zones/effective_stress"], int(h["attrs"]["record_every_steps"])
+    goal = column_goal(cfg, provenance(h)[zone]["key"])
     if goal is None:
-        goal = 0.5 * (h["stress"][0, zone] + h["stress"][0, zone].T)
+        goal = 0.5 * (stress[0, zone] + stress[0, zone].T)
     rev, _ = load_or_prepare(cfg, goal, e0, seed)
     p, q = [ms.mean_stress(rev.measure()["stress"])], [ms.triaxial_deviator(rev.measure()["stress"])]
     # each row's own macro step (the host's dt varies), so the replayed strain increments are the recorded ones
-    for D, dt in zip(zone_rates(h["time"], h["strain"], zone), np.diff(h["time"]) / h["every"]):
-        for _ in range(h["every"]):
+    for D, dt in zip(zone_rates(h["time"], h["zones/strain"], zone), np.diff(h["time"]) / every):
+        for _ in range(every):
             m = rev.step(D, dt)
         p.append(float(ms.mean_stress(m["stress"])))
         q.append(float(ms.triaxial_deviator(m["stress"])))
-    column_p = ms.mean_stress(h["stress"][:, zone])
-    p = np.array(p)
-    return dict(run=str(run_dir), zone=zone, n=n, model=model, scale=scale, recipe=recipe, seed=seed, boundary=boundary,
-                e0=e0, packing=rev.meta["identity"], time=h["time"].tolist(), p=p.tolist(), q=q,
-                column_p=column_p.tolist(), p_min=float(p.min() / p[0]), p_end=float(p[-1] / p[0]),
-                column_p_min=float(column_p.min() / column_p[0]), column_p_end=float(column_p[-1] / column_p[0]),
-                wall_s=time.time() - t0)
+    return dict(run=str(run), zone=zone, n=n, model=model, scale=scale, recipe=recipe, seed=seed, boundary=boundary,
+                e0=e0, packing=rev.meta["identity"], time=h["time"].tolist(), p=p, q=q,
+                column_p=ms.mean_stress(stress[:, zone]).tolist(), wall_s=time.time() - t0)
 
 
 EARLY = 0.25     # s: the default window's opening (its taper and first half-cycles), before its strongest pulse
@@ -123,8 +128,7 @@ def report(rows, out: pathlib.Path) -> str:
         first = True
         for r in sorted((r for r in rows if r["zone"] == z), key=lambda r: (r["n"], size(r), r["recipe"], r["seed"])):
             t = np.array(r["time"])
-            h = column_history(pathlib.Path(r["run"]))
-            column = marks(t, r["column_p"], ms.triaxial_deviator(h["stress"][:, z]))
+            column = marks(t, r["column_p"], column_q(r["run"], z))
             if first:
                 ax.plot(t, np.array(r["column_p"]) / 1e3, "k", lw=2, label="the column's zone (its own REV, coupled)")
                 first = False
@@ -159,15 +163,14 @@ def main(argv=None):
         print(report(rows, out))
         return
     done = {key(r) for r in rows}
-    for z, n, s, rc, seed in itertools.product(a.zones, a.n, a.scale, a.recipe, a.seeds):
-        if (a.run, z, n, a.model, s, rc, seed, a.boundary) in done:
-            continue
-        row = job(a.run, z, n, s, rc, seed, a.boundary, a.model)
-        rowfile.append(path, row)
-        h = column_history(pathlib.Path(a.run))
-        print(f"zone {z} N {n} {size(row)} {rc} seed {seed}: replayed {marks(row['time'], row['p'], row['q'])}, the column "
-              f"{marks(row['time'], row['column_p'], ms.triaxial_deviator(h['stress'][:, z]))} (p'/p'0 at the first "
-              f"q = 0 / min for t < {EARLY:g} s / p' < 0.1 p'0 first / end); {row['wall_s']:.0f} s", flush=True)
+    todo = [(a.run, z, n, s, rc, seed, a.boundary, a.model)
+            for z, n, s, rc, seed in itertools.product(a.zones, a.n, a.scale, a.recipe, a.seeds)
+            if (a.run, z, n, a.model, s, rc, seed, a.boundary) not in done]
+    rowfile.run(path, job, todo, say=lambda r: (
+        f"zone {r['zone']} N {r['n']} {size(r)} {r['recipe']} seed {r['seed']}: replayed "
+        f"{marks(r['time'], r['p'], r['q'])}, "
+        f"the column {marks(r['time'], r['column_p'], column_q(a.run, r['zone']))} (p'/p'0 at the first q = 0 / "
+        f"min for t < {EARLY:g} s / p' < 0.1 p'0 first / end); {r['wall_s']:.0f} s"))
 
 
 if __name__ == "__main__":
